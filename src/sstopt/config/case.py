@@ -1,0 +1,145 @@
+"""A case: vehicle + mission + environment + solver options (plain dataclasses).
+
+Units are in the field names (ft, lb, s, deg, psf, BTU/ft^2).  Validation of
+user input happens in :mod:`sstopt.config.loader`; the numerical core trusts
+these objects.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ..models import (
+    EnergyStateEOM,
+    ExponentialAtmosphere,
+    Planet,
+    StagnationHeating,
+    Vehicle,
+)
+
+
+@dataclass(frozen=True)
+class Mission:
+    """The ascent: initial and final conditions and optional limits (MODEL.md section 6).
+
+    Parameters
+    ----------
+    h0_ft : float
+        Initial altitude, ft, relative to the model's reference (0; see MODEL.md 6).
+    mach0 : float
+        Initial Mach number (2.5).
+    gamma0_deg : float
+        Initial flight-path angle, deg (0).
+    hf_ft : float
+        Final altitude, ft (200,000).
+    machf : float
+        Final Mach number (25).
+    heat_load_max_BTU_ft2 : float or None
+        Upper limit on the total heat load, BTU/ft^2 (``Q(tf) <= C_Q``); None = unconstrained.
+    q_max_psf : float or None
+        Path limit on dynamic pressure, lb/ft^2; None = no limit.
+    h_min_ft : float or None
+        Altitude floor, ft; None = none.
+    gammaf_deg : float or None
+        Fixed final flight-path angle, deg; None = free (the seed's formulation).
+    tf_max_s : float or None
+        Upper limit on the final time, s; None = free final time.
+    """
+
+    h0_ft: float = 0.0
+    mach0: float = 2.5
+    gamma0_deg: float = 0.0
+    hf_ft: float = 200_000.0
+    machf: float = 25.0
+    heat_load_max_BTU_ft2: float | None = None
+    q_max_psf: float | None = None
+    h_min_ft: float | None = None
+    gammaf_deg: float | None = None
+    tf_max_s: float | None = None
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Numerical options shared by the solvers.
+
+    Parameters
+    ----------
+    alpha_min_deg, alpha_max_deg : float
+        Bounds on the angle of attack, deg.
+    mesh_intervals : int
+        Number of collocation intervals of the first mesh.
+    collocation_degree : int
+        Radau collocation points per interval.
+    mesh_tol : float
+        Mesh refinement stops when W(tf)/W0 changes by less than this.
+    max_mesh_iterations : int
+        Maximum number of mesh refinements.
+    nlp_tol : float
+        IPOPT convergence tolerance (scaled problem).
+    max_iter : int
+        IPOPT iteration limit per solve.
+    resim_tol : float
+        Largest accepted relative re-simulation error in h and V at tf.
+    """
+
+    alpha_min_deg: float = -20.0
+    alpha_max_deg: float = 20.0
+    mesh_intervals: int = 30
+    collocation_degree: int = 3
+    mesh_tol: float = 1e-6
+    max_mesh_iterations: int = 4
+    nlp_tol: float = 1e-9
+    max_iter: int = 1000
+    resim_tol: float = 1e-4
+
+
+@dataclass(frozen=True)
+class Case:
+    """Everything that defines one ascent problem."""
+
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    mission: Mission = field(default_factory=Mission)
+    planet: Planet = field(default_factory=Planet)
+    atmosphere: ExponentialAtmosphere = field(default_factory=ExponentialAtmosphere)
+    heating: StagnationHeating = field(default_factory=StagnationHeating)
+    solver: SolverOptions = field(default_factory=SolverOptions)
+    name: str = "baseline"
+
+    @property
+    def eom(self) -> EnergyStateEOM:
+        """The equations of motion built from this case's components."""
+        return EnergyStateEOM(self.vehicle, self.atmosphere, self.planet, self.heating)
+
+    # -- boundary values in working units ---------------------------------
+    @property
+    def V0_fps(self) -> float:
+        """Initial speed, ft/s."""
+        return self.mission.mach0 * self.atmosphere.sound_speed_fps
+
+    @property
+    def Vf_fps(self) -> float:
+        """Final speed, ft/s."""
+        return self.mission.machf * self.atmosphere.sound_speed_fps
+
+    @property
+    def E0_ft(self) -> float:
+        """Initial energy height, ft."""
+        return self.eom.energy_height(self.mission.h0_ft, self.V0_fps)
+
+    @property
+    def Ef_ft(self) -> float:
+        """Final energy height, ft."""
+        return self.eom.energy_height(self.mission.hf_ft, self.Vf_fps)
+
+    @property
+    def initial_state(self) -> tuple[float, float, float, float, float]:
+        """``(E, h, gamma, W, Q)`` at t0 in ft, ft, rad, lb, 1."""
+        m = self.mission
+        return (self.E0_ft, m.h0_ft, math.radians(m.gamma0_deg), self.vehicle.W0_lb, 0.0)
+
+    @property
+    def C_Q(self) -> float | None:
+        """Non-dimensional heat-load limit, or None when unconstrained."""
+        lim = self.mission.heat_load_max_BTU_ft2
+        return None if lim is None else self.heating.from_BTU_ft2(lim)
