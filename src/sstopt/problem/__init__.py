@@ -1,0 +1,6 @@
+"""Optimal-control problems: the generic form and the SSTO ascent built from the model."""
+
+from .ascent import ascent_problem, energy_state_guess
+from .ocp import InitialGuess, OptimalControlProblem
+
+__all__ = ["InitialGuess", "OptimalControlProblem", "ascent_problem", "energy_state_guess"]
