@@ -1,0 +1,6 @@
+"""``python -m sstopt``: the same as the ``sstopt`` command."""
+
+from .cli import main
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,244 @@
+"""The ``sstopt`` command line (also ``python -m sstopt``).
+
+Subcommands register themselves: each ``_add_<name>(subparsers)`` function
+creates its parser and sets ``run=<function(args) -> int>`` with
+``set_defaults``; :data:`SUBCOMMANDS` lists them in the order of ``--help``.
+To add a command (``solve``, ``reproduce``, ``sweep``), write its
+``_add_...`` function (in this module or in the module that implements it,
+imported lazily inside ``run`` so that ``--help`` stays fast) and append it
+to :data:`SUBCOMMANDS`.  Use :func:`add_case_arguments` / :func:`case_from_args`
+for ``--config``/``--set`` and :func:`add_out_argument` / :func:`prepare_out_dir`
+for ``--out``.
+
+Errors in the input (argparse errors, :class:`~sstopt.config.loader.ConfigError`,
+:class:`UsageError`) print one line ``sstopt: error: <message>`` on stderr and
+exit with status 2 before any work is done and before any file is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from . import __version__
+from .config.case import Case
+from .config.loader import CONFIG_KEYS, ConfigError, case_to_toml, load_case, preset_names
+
+__all__ = [
+    "SUBCOMMANDS", "UsageError", "add_case_arguments", "add_out_argument", "build_parser",
+    "case_from_args", "main", "prepare_out_dir",
+]
+
+EXIT_OK = 0
+EXIT_NOT_OPTIMAL = 1
+EXIT_BAD_INPUT = 2
+
+
+class UsageError(Exception):
+    """Bad command-line input found by a subcommand; exit status 2, one stderr line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are a single ``sstopt: error: ...`` line (exit 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        hint = f" (see '{self.prog} --help')"
+        self.exit(EXIT_BAD_INPUT, f"sstopt: error: {' '.join(message.split())}{hint}\n")
+
+
+# ---------------------------------------------------------------------------
+# shared argument helpers (for every subcommand)
+# ---------------------------------------------------------------------------
+
+def add_case_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--config X`` (preset or TOML path) and repeatable ``--set KEY=VALUE``."""
+    parser.add_argument(
+        "--config", metavar="X", default=None,
+        help=f"preset ({', '.join(preset_names())}) or path to a TOML file; default baseline")
+    parser.add_argument(
+        "--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
+        help="override one dotted key, VALUE as TOML (e.g. --set mission.q_max_psf=3000); "
+             "repeatable; `sstopt config keys` lists the keys")
+
+
+def case_from_args(args: argparse.Namespace) -> Case:
+    """The validated case of ``--config``/``--set`` (raises ConfigError)."""
+    return load_case(args.config, args.overrides)
+
+
+def add_out_argument(parser: argparse.ArgumentParser, *, required: bool = False,
+                     default: str | None = None, help: str = "output directory") -> None:
+    """Add ``--out DIR``."""
+    parser.add_argument("--out", metavar="DIR", required=required, default=default, help=help)
+
+
+def prepare_out_dir(out: str | Path) -> Path:
+    """Check and create the output directory; call it after all other validation.
+
+    Raises :class:`UsageError` if ``out`` exists and is not a directory or
+    cannot be created.
+    """
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"--out {str(out)!r} exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out {str(out)!r}: cannot create the directory ({exc.strerror})"
+                         ) from exc
+    return path
+
+
+def _check_out_target(out: str | Path) -> None:
+    """Refuse an ``--out`` that cannot become a directory, without creating anything."""
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"--out {str(out)!r} exists and is not a directory")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise UsageError(f"--out {str(out)!r}: {str(parent)!r} is not a directory")
+            break
+
+
+# ---------------------------------------------------------------------------
+# config
+# ---------------------------------------------------------------------------
+
+def _add_config(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("config", help="show the resolved configuration or list the keys",
+                              description="Show the resolved case as TOML (start a file from "
+                                          "a preset) or list every configuration key.")
+    sub = p.add_subparsers(dest="config_command", required=True, metavar="{show,keys}")
+    show = sub.add_parser("show", help="print the resolved case as TOML",
+                          description="Print the resolved case (preset or file plus --set "
+                                      "overrides) as TOML that --config reads back.")
+    add_case_arguments(show)
+    show.set_defaults(run=_run_config_show)
+    keys = sub.add_parser("keys", help="list every key with its unit, range and meaning")
+    keys.set_defaults(run=_run_config_keys)
+
+
+def _run_config_show(args: argparse.Namespace) -> int:
+    sys.stdout.write(case_to_toml(case_from_args(args)))
+    return EXIT_OK
+
+
+def _run_config_keys(args: argparse.Namespace) -> int:
+    defaults = load_case()
+    for key, spec in CONFIG_KEYS.items():
+        value = defaults
+        for part in key.split("."):
+            value = getattr(value, part)
+        shown = "(absent)" if value is None else repr(value)
+        unit = "" if spec.unit in ("", "1") else f" [{spec.unit}]"
+        print(f"{key}{unit} = {shown}  allowed: {spec.range_text}; {spec.doc}")
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------------------
+# table1
+# ---------------------------------------------------------------------------
+
+def _add_table1(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "table1", help="efficiency parameters (L/D)0, (T/W)0, SFC0 of the four presets",
+        description="Seed Table 1: (L/D)0 at alpha = 0, (T/W)0 and SFC0 at the initial "
+                    "condition for the four presets, beside the seed's values.")
+    p.add_argument("--json", action="store_true",
+                   help='print {CFG: {"LD0", "TW0", "SFC0"}} as JSON only')
+    p.set_defaults(run=_run_table1)
+
+
+def _run_table1(args: argparse.Namespace) -> int:
+    from .studies.table1 import format_table1, table1, table1_comparison
+
+    values = table1()
+    if args.json:
+        print(json.dumps(values))
+    else:
+        sys.stdout.write(format_table1(table1_comparison(values)))
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------------------
+# figures
+# ---------------------------------------------------------------------------
+
+def _add_figures(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "figures", help="write the model figures 2-4 (drag polar, thrust, SFC) as PNG",
+        description="Write fig02_drag_polar.png, fig03_thrust.png and fig04_sfc.png "
+                    "(seed Figures 2-4) for the case into DIR.")
+    add_out_argument(p, required=True, help="directory for the PNG files (created if needed)")
+    add_case_arguments(p)
+    p.set_defaults(run=_run_figures)
+
+
+def _run_figures(args: argparse.Namespace) -> int:
+    case = case_from_args(args)
+    _check_out_target(args.out)
+    from .report.figures import model_figures
+
+    out = prepare_out_dir(args.out)
+    for path in model_figures(case, out).values():
+        print(path)
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------------------
+# parser and entry point
+# ---------------------------------------------------------------------------
+
+SubcommandRegistrar = Callable[[argparse._SubParsersAction], None]
+
+SUBCOMMANDS: list[SubcommandRegistrar] = [
+    # _add_solve, _add_reproduce, _add_sweep: added by the modules that implement them
+    _add_config,
+    _add_table1,
+    _add_figures,
+]
+"""Functions that register one subcommand each, in ``--help`` order."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``sstopt`` argument parser with every registered subcommand."""
+    parser = _Parser(
+        prog="sstopt",
+        description="Trajectory optimization for sizing an air-breathing hypersonic SSTO "
+                    "lifting body (a reconstruction of the seed study). Units: ft, lb, slug, "
+                    "s, deg, psf, BTU/ft^2.")
+    parser.add_argument("--version", action="version", version=f"sstopt {__version__}")
+    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                       parser_class=_Parser)
+    for register in SUBCOMMANDS:
+        register(subparsers)
+    return parser
+
+
+def _error(message: str) -> int:
+    print(f"sstopt: error: {' '.join(str(message).split())}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0 ok, 1 not optimal, 2 bad input)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(None if argv is None else list(argv))
+    except SystemExit as exc:  # --help, --version, argparse errors
+        code = exc.code
+        return code if isinstance(code, int) else (0 if code is None else EXIT_BAD_INPUT)
+    try:
+        return int(args.run(args) or 0)
+    except (ConfigError, UsageError) as exc:
+        return _error(str(exc))
+    except KeyboardInterrupt:
+        print("sstopt: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # e.g. `sstopt config show | head`
+        return EXIT_OK

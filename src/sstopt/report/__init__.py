@@ -1,0 +1,1 @@
+"""Reports: figures (PNG) and tables written from model objects and solutions."""
