@@ -18,6 +18,12 @@ class NewtonianForebody:
         C_D = C_D0 + (1 - cos 2 theta) sin theta
         L = q S C_L,   D = q S C_D
 
+    as printed by the seed for ``theta >= 0``.  For ``theta < 0`` (alpha below
+    ``-alpha_n``) the upper face is windward and the same Newtonian impact
+    gives ``C_L = -(1 - cos 2 theta) cos theta`` and
+    ``C_D = C_D0 + (1 - cos 2 theta) |sin theta|``: lift changes sign and
+    drag stays positive (the literal formulas would give negative drag there).
+
     Parameters
     ----------
     S_ft2 : float
@@ -42,10 +48,14 @@ class NewtonianForebody:
 
     def coefficients(self, alpha):
         """Return ``(C_L, C_D)`` at angle of attack ``alpha`` (rad)."""
-        m = ops(alpha)
-        theta = alpha + math.radians(self.alpha_n_deg)
-        newton = 1.0 - m.cos(2.0 * theta)
-        return newton * m.cos(theta), self.CD0 + newton * m.sin(theta)
+        theta = alpha + self.alpha_n_deg * (math.pi / 180.0)
+        m = ops(alpha, theta)
+        newton = 1.0 - m.cos(2.0 * theta)  # 2 sin^2 theta, the Newtonian impact term
+        # The seed's formulas hold for theta >= 0 (lower face windward), where these
+        # are identical to them.  For theta < 0 the upper face is windward: the normal
+        # force changes sign and the drag stays positive (continuous, C^1 at theta = 0).
+        return (newton * m.cos(theta) * m.sign(theta),
+                self.CD0 + newton * m.fabs(m.sin(theta)))
 
     def forces(self, q, alpha):
         """Return ``(L, D)`` in lb for dynamic pressure ``q`` (lb/ft^2), ``alpha`` (rad)."""
