@@ -68,13 +68,14 @@ class SolverOptions:
     alpha_min_deg, alpha_max_deg : float
         Bounds on the angle of attack, deg.
     mesh_intervals : int
-        Number of collocation intervals of the first mesh.
+        Collocation intervals of the mesh on which a cold start screens its
+        guesses (also 1.5 times that); each refinement doubles it.
     collocation_degree : int
         Radau collocation points per interval.
     mesh_tol : float
         Mesh refinement stops when W(tf)/W0 changes by less than this.
     max_mesh_iterations : int
-        Maximum number of mesh refinements.
+        Maximum number of mesh refinements (doublings) after the first mesh.
     nlp_tol : float
         IPOPT convergence tolerance (scaled problem).
     max_iter : int
@@ -83,12 +84,12 @@ class SolverOptions:
         Largest accepted relative re-simulation error in h and V at tf.
     """
 
-    alpha_min_deg: float = -20.0
+    alpha_min_deg: float = -15.0
     alpha_max_deg: float = 20.0
-    mesh_intervals: int = 30
+    mesh_intervals: int = 16
     collocation_degree: int = 3
     mesh_tol: float = 1e-6
-    max_mesh_iterations: int = 4
+    max_mesh_iterations: int = 5
     nlp_tol: float = 1e-9
     max_iter: int = 1000
     resim_tol: float = 1e-4

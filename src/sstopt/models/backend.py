@@ -12,6 +12,9 @@ from __future__ import annotations
 from types import ModuleType
 from typing import Any
 
+import math
+from types import SimpleNamespace
+
 import casadi as ca
 import numpy as np
 
@@ -23,10 +26,26 @@ def is_symbolic(*args: Any) -> bool:
     return any(isinstance(a, _CASADI_TYPES) for a in args)
 
 
-def ops(*args: Any) -> ModuleType:
-    """Return the module (``casadi`` or ``numpy``) whose functions suit ``args``.
+def _sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
-    Both modules provide ``exp``, ``sin``, ``cos``, ``sqrt``, ``fmax`` and
-    ``fmin`` with the same meaning, which is all the models use.
+
+#: Plain-float versions of the functions the models use: evaluating the model
+#: at one point (re-simulation, shooting) is several times faster with them
+#: than with numpy's array machinery on 0-d values.
+scalar = SimpleNamespace(exp=math.exp, sin=math.sin, cos=math.cos, sqrt=math.sqrt,
+                         fmax=max, fmin=min, fabs=math.fabs, sign=_sign)
+
+
+def ops(*args: Any) -> ModuleType | SimpleNamespace:
+    """Return the namespace (``casadi``, ``numpy`` or :data:`scalar`) that suits ``args``.
+
+    All three provide ``exp``, ``sin``, ``cos``, ``sqrt``, ``fmax``, ``fmin``,
+    ``fabs`` and ``sign`` with the same meaning, which is all the models use.
+    Plain Python floats (including numpy float64 scalars) get :data:`scalar`.
     """
-    return ca if is_symbolic(*args) else np
+    if is_symbolic(*args):
+        return ca
+    if all(isinstance(a, (float, int)) for a in args):
+        return scalar
+    return np

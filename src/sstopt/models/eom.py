@@ -128,6 +128,8 @@ class EnergyStateEOM:
         rates = self.evaluate(x, alpha).rates
         if is_symbolic(*rates):
             return ca.vertcat(*rates)
+        if all(isinstance(r, float) for r in rates):
+            return np.array(rates)
         return np.stack(np.broadcast_arrays(*rates))
 
     def range_rate(self, x):

@@ -90,7 +90,7 @@ class Scramjet:
     @property
     def thrust_axis_rad(self) -> float:
         """Thrust-line angle above the body axis, rad."""
-        return math.radians(self.thrust_axis_deg)
+        return self.thrust_axis_deg * (math.pi / 180.0)
 
     def compression(self, M):
         """Stagnation-temperature ratio ``F = 1 + (k-1)/2 M^2``."""

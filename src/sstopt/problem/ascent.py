@@ -131,6 +131,7 @@ def ascent_problem(case: Case) -> OptimalControlProblem:
         parameter_names=names,
         parameter_values=values,
         structure_key=_structure_key(case),
+        numeric_dynamics=lambda x, u: eom.rhs(x, u[0]),
         initial_guess=lambda: energy_state_guess(case),
         meta={"case": case},
     )
@@ -149,27 +150,139 @@ def _structure_key(case: Case):
     return ("ascent", blank.vehicle, blank.atmosphere, blank.planet, blank.heating, flags)
 
 
-def energy_state_guess(case: Case, tf: float = 250.0, n: int = 101) -> InitialGuess:
-    """A generic cold-start guess: energy rising linearly, a shallow dive, then the climb.
+def _quasi_steady_alpha(eom, E, h, W, alpha_lo, alpha_hi, iterations: int = 40):
+    """Angle of attack for level quasi-steady flight (``dgamma/dt = 0`` at ``gamma = 0``).
 
-    No stored solution is used.  ``E`` grows linearly from ``E0`` to ``Ef``;
-    the altitude follows a smooth path that dips below ``h0`` early (the
-    shape every minimum-fuel ascent of this class shares: trade height for
-    dynamic pressure) and climbs to ``hf``; ``gamma`` is consistent with
-    ``dh/dt``; ``W`` falls linearly to 60 %; ``Q`` follows the heating rate.
+    Vectorised bisection on ``L + T sin(alpha) = W (1 - V^2/(g R) - 2 omega V / g)``;
+    returns NaN where no alpha in the bounds balances the weight.
+    """
+    g = eom.planet.g_fps2
+    V = eom.speed(E, h)
+    need = W * (1.0 - V**2 / (g * (eom.planet.R_e_ft + h)) - 2.0 * eom.planet.omega_rad_s * V / g)
+
+    def excess(a):
+        fs = eom.evaluate([E, h, 0.0 * E, W, 0.0 * E], a)
+        return fs.L + fs.T * np.sin(a + eom.vehicle.propulsion.thrust_axis_rad) - need
+
+    lo = np.full(np.shape(E), alpha_lo)
+    hi = np.full(np.shape(E), alpha_hi)
+    f_lo, f_hi = excess(lo), excess(hi)
+    ok = (f_lo <= 0.0) & (f_hi >= 0.0)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        f_mid = excess(mid)
+        up = f_mid < 0.0
+        lo = np.where(up, mid, lo)
+        hi = np.where(up, hi, mid)
+    return np.where(ok, 0.5 * (lo + hi), np.nan)
+
+
+def energy_state_guess(case: Case, n_energy: int = 80, heat_weight: float | None = None,
+                       tf_max: float | None = None) -> InitialGuess:
+    """A cold-start guess from the energy-state approximation (seed eq. 3.4).
+
+    For each energy height ``E`` between ``E0`` and ``Ef`` the altitude is
+    chosen that minimises the fuel spent per unit energy gained,
+    ``dWf/dE = Wf W / (V (T cos alpha - D))``, in quasi-steady level flight
+    (``alpha`` balancing weight less centrifugal relief).  With a heat-load
+    limit the heat per unit energy is added with a weight found by bisection
+    so that the path's total heat load meets the limit.  Time, weight, heat
+    load and flight-path angle then follow by quadrature along the path, and
+    the path is blended into the fixed initial and final altitudes.  No
+    stored solution is used.
+
+    Parameters
+    ----------
+    case : Case
+        The case.
+    n_energy : int
+        Number of energy levels.
+    heat_weight : float, optional
+        Weight of the heat load (lb of fuel per unit of Q); found automatically
+        for a heat-limited case when None.
+    tf_max : float, optional
+        Not used by the construction; the guess is rescaled in time to this
+        duration when it would be longer.
     """
     m = case.mission
     eom = case.eom
-    tau = np.linspace(0.0, 1.0, n)
-    t = tf * tau
-    E = case.E0_ft + (case.Ef_ft - case.E0_ft) * tau
-    h = m.h0_ft + (m.hf_ft - m.h0_ft) * tau**2 - 0.1 * (m.hf_ft - m.h0_ft) * np.sin(np.pi * tau)
-    V = eom.speed(E, np.minimum(h, E - 1.0))
-    dh = np.gradient(h, t)
-    gamma = np.arcsin(np.clip(dh / V, -0.9, 0.9))
-    W = case.vehicle.W0_lb * (1.0 - 0.4 * tau)
-    sigma = case.atmosphere.density_ratio(h)
-    qdot = case.heating.rate(sigma, V)
-    Q = np.concatenate([[0.0], np.cumsum(0.5 * (qdot[1:] + qdot[:-1]) * np.diff(t))])
-    alpha = np.full(n, math.radians(1.0))
+    so = case.solver
+    W0 = case.vehicle.W0_lb
+    if (heat_weight is None and case.C_Q is not None
+            and _energy_path(case, n_energy, 0.0)[4][-1] > case.C_Q):
+        # Heat weight (lb of fuel per unit Q) that brings the path's heat load to
+        # the limit: bracket geometrically, then bisect in log space.
+        lo, hi = 0.0, 100.0
+        for _ in range(20):
+            if _energy_path(case, n_energy, hi)[4][-1] <= case.C_Q:
+                break
+            lo, hi = hi, hi * 4.0
+        for _ in range(12):
+            mid = math.sqrt(lo * hi) if lo > 0 else 0.5 * hi
+            if _energy_path(case, n_energy, mid)[4][-1] > case.C_Q:
+                lo = mid
+            else:
+                hi = mid
+        heat_weight = hi
+    t, E, h, W, Q, alpha = _energy_path(case, n_energy, heat_weight or 0.0)
+    # Blend into the boundary altitudes over the first and last 10 % of the path.
+    s = (E - E[0]) / (E[-1] - E[0])
+    w_start = np.clip(1.0 - s / 0.1, 0.0, 1.0) ** 2
+    w_end = np.clip((s - 0.9) / 0.1, 0.0, 1.0) ** 2
+    h = (1 - w_start - w_end) * h + w_start * m.h0_ft + w_end * m.hf_ft
+    h = np.minimum(h, E - 0.5 * (case.V0_fps**2) / case.planet.g_fps2 * 0.5)
+    V = eom.speed(E, h)
+    gamma = np.arcsin(np.clip(np.gradient(h, t) / V, -0.5, 0.5))
+    gamma[0] = math.radians(m.gamma0_deg)
+    if tf_max is not None and t[-1] > tf_max:
+        t = t * (tf_max / t[-1])
+    lo = math.radians(so.alpha_min_deg)
+    hi = math.radians(so.alpha_max_deg)
+    alpha = np.clip(np.nan_to_num(alpha, nan=0.0), lo, hi)
+    W = np.minimum(W, W0)
     return InitialGuess(t=t, x=np.vstack([E, h, gamma, W, Q]), u=alpha[None, :])
+
+
+def _energy_path(case: Case, n_energy: int, heat_weight: float, n_h: int = 200):
+    """The minimum-``dWf/dE`` (+ weighted heat) altitude schedule over the energy grid.
+
+    The weight used for the quasi-steady balance falls linearly with energy
+    from ``W0`` to 60 % of it (the order of every configuration's final
+    weight); the actual weight history then follows by quadrature.
+    """
+    m = case.mission
+    eom = case.eom
+    so = case.solver
+    W0 = case.vehicle.W0_lb
+    E = np.linspace(case.E0_ft, case.Ef_ft, n_energy)
+    lo = math.radians(so.alpha_min_deg)
+    hi = math.radians(so.alpha_max_deg)
+    h_lo = m.h_min_ft if m.h_min_ft is not None else m.h0_ft - 60_000.0
+    h_top = E - (0.8 * case.V0_fps) ** 2 / (2.0 * case.planet.g_fps2)
+    frac = np.linspace(0.0, 1.0, n_h)
+    H = h_lo + np.maximum(h_top - h_lo, 1.0)[:, None] * frac[None, :]
+    EE = np.broadcast_to(E[:, None], H.shape)
+    WW = np.broadcast_to((W0 * (1.0 - 0.4 * (E - E[0]) / (E[-1] - E[0])))[:, None], H.shape)
+    a = _quasi_steady_alpha(eom, EE, H, WW, lo, hi)
+    a0 = np.nan_to_num(a, nan=0.0)
+    fs = eom.evaluate([EE, H, 0 * EE, WW, 0 * EE], a0)
+    Edot = fs.V * (fs.T * np.cos(a0 + eom.vehicle.propulsion.thrust_axis_rad) - fs.D) / WW
+    ok = np.isfinite(a) & (Edot > 0.0)
+    if m.q_max_psf is not None:
+        ok &= fs.q <= m.q_max_psf
+    cost = np.where(ok, (fs.Wf + heat_weight * fs.heat_rate) / np.where(ok, Edot, 1.0), np.inf)
+    j = np.argmin(cost, axis=1)
+    none = ~np.isfinite(cost[np.arange(n_energy), j])
+    if np.any(none):          # nothing climbs there: take the largest energy rate
+        j = np.where(none, np.argmax(np.where(np.isfinite(a), Edot, -np.inf), axis=1), j)
+    rows = np.arange(n_energy)
+    h = H[rows, j]
+    edot = np.maximum(Edot[rows, j], 1e-3 * (E[-1] - E[0]))
+    dt_dE = 1.0 / edot
+    t = np.concatenate([[0.0], np.cumsum(0.5 * (dt_dE[1:] + dt_dE[:-1]) * np.diff(E))])
+    dtv = np.diff(t)
+    wf = fs.Wf[rows, j]
+    qr = fs.heat_rate[rows, j]
+    W = W0 - np.concatenate([[0.0], np.cumsum(0.5 * (wf[1:] + wf[:-1]) * dtv)])
+    Q = np.concatenate([[0.0], np.cumsum(0.5 * (qr[1:] + qr[:-1]) * dtv)])
+    return t, E, h, np.maximum(W, 0.05 * W0), Q, a[rows, j]

@@ -95,6 +95,11 @@ class OptimalControlProblem:
         Typical magnitudes of the path constraints.
     path_names : tuple of str
         Labels of the path constraints (for messages).
+    numeric_dynamics : callable or None
+        ``numeric_dynamics(x, u) -> dx/dt`` on plain floats at this problem's
+        parameter values, from the same model definition as ``dynamics``:
+        a fast path for re-simulation and shooting.  When None, a compiled
+        CasADi function of ``dynamics`` is used.
     initial_guess : callable or None
         ``initial_guess() -> InitialGuess``: a cold start that needs no stored solution.
     meta : mapping
@@ -125,6 +130,7 @@ class OptimalControlProblem:
     path_upper: Sequence[float] = ()
     path_scale: Sequence[float] = ()
     path_names: tuple[str, ...] = ()
+    numeric_dynamics: Callable[[Any, Any], Any] | None = None
     initial_guess: Callable[[], InitialGuess] | None = None
     meta: Mapping[str, Any] = field(default_factory=dict)
 

@@ -1,0 +1,406 @@
+"""The direct solver: Radau collocation with mesh refinement, checks and recovery.
+
+:class:`DirectCollocation` turns any :class:`~sstopt.problem.OptimalControlProblem`
+into a :class:`~sstopt.solution.Solution`.  A cold start needs no stored
+solution: it starts from the problem's generic guess on a coarse mesh with
+the final time capped (long horizons on coarse meshes produce artefacts),
+then doubles the mesh, warm-starting each level from the previous one, until
+the objective changes by less than ``mesh_tol``.  The answer is called
+"optimal" only if IPOPT converged, the mesh converged, a ``solve_ivp``
+re-simulation of the control reproduces the terminal state, and the control
+is not pinned on its bounds; otherwise the solver restarts from other
+guesses, and reports "not_converged" or "infeasible" with the reason.
+"""
+
+from __future__ import annotations
+
+import bisect
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..problem.ocp import InitialGuess, OptimalControlProblem
+from ..solution import INFEASIBLE, NOT_CONVERGED, OPTIMAL, Solution
+from .collocation import NLPResult, RadauMesh, Transcription, _radau_matrices, transcribe
+
+#: IPOPT statuses that mean the constraints could not be satisfied.
+IPOPT_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed",
+                    "Not_Enough_Degrees_Of_Freedom")
+
+
+@dataclass(frozen=True)
+class DirectOptions:
+    """Options of :class:`DirectCollocation`.
+
+    Parameters
+    ----------
+    screen_intervals : tuple of int
+        Meshes (intervals) on which a cold start screens its guesses.
+    degree : int
+        Radau points per interval.
+    mesh_tol : float
+        Mesh refinement stops when the objective changes by less than this.
+    max_refinements : int
+        Doublings of the mesh after the first.
+    min_intervals : int
+        No answer is accepted on a mesh coarser than this.
+    nlp_tol : float
+        IPOPT tolerance.
+    max_iter : int
+        IPOPT iterations per solve.
+    resim_tol : float
+        Accepted relative re-simulation error at the final time.
+    max_control_on_bounds : float
+        Largest accepted fraction of control points on a bound (more is the
+        signature of the poor local solutions of this problem class).
+    coarse_tf_cap : float
+        A cold start first bounds ``tf <= coarse_tf_cap * tf_guess``: long
+        horizons on coarse meshes produce artefacts that seem to beat the
+        optimum.  The cap is doubled whenever the answer sits on it, so the
+        final answer never depends on it.
+    """
+
+    screen_intervals: tuple[int, ...] = (16, 24)
+    degree: int = 3
+    mesh_tol: float = 1e-6
+    max_refinements: int = 5
+    min_intervals: int = 16
+    nlp_tol: float = 1e-9
+    max_iter: int = 1000
+    resim_tol: float = 1e-4
+    max_control_on_bounds: float = 0.3
+    coarse_tf_cap: float = 1.6
+
+    @classmethod
+    def from_case(cls, case) -> DirectOptions:
+        """The options a case's ``solver`` section asks for."""
+        so = case.solver
+        return cls(screen_intervals=(so.mesh_intervals, so.mesh_intervals * 3 // 2),
+                   degree=so.collocation_degree,
+                   mesh_tol=so.mesh_tol, max_refinements=so.max_mesh_iterations,
+                   nlp_tol=so.nlp_tol, max_iter=so.max_iter, resim_tol=so.resim_tol)
+
+
+@dataclass
+class _Level:
+    """One mesh level of a solve."""
+
+    tr: Transcription
+    res: NLPResult
+
+    @property
+    def J(self) -> float:
+        return self.res.objective
+
+
+class DirectCollocation:
+    """Radau collocation + IPOPT with multi-start screening, mesh refinement and checks.
+
+    A cold start screens several generic guesses on a moderate mesh (the
+    problem's own guess at its natural duration and rescaled to
+    ``tf_guess``, on two meshes), ranks the candidates (control pinned on its
+    bounds last, then by objective) and refines the best until the mesh and
+    the re-simulation checks pass, falling back to the next candidate when
+    they do not.  A warm start solves on the neighbour's last two meshes and
+    falls back to a cold start if that fails.
+
+    Parameters
+    ----------
+    options : DirectOptions, optional
+        Numerical options.
+    """
+
+    method = "direct"
+
+    def __init__(self, options: DirectOptions | None = None):
+        self.options = options or DirectOptions()
+
+    # ------------------------------------------------------------------
+    def solve(self, problem: OptimalControlProblem,
+              guess: InitialGuess | Solution | None = None) -> Solution:
+        """Solve ``problem``; from ``guess`` (warm start) or from its generic guesses (cold)."""
+        t_start = time.perf_counter()
+        log: list[dict[str, Any]] = []
+        results: list[Solution] = []
+        sol = None
+        if guess is not None:
+            sol = self._warm(problem, guess, log)
+            results.append(sol)
+        if sol is None or not sol.success:
+            sol = self._cold(problem, log, results)
+        best = min(results, key=_rank) if not sol.success and results else sol
+        best.info["log"] = log
+        best.timings["total"] = time.perf_counter() - t_start
+        best.timings["build"] = sum(e["build_s"] for e in log)
+        best.timings["solve"] = sum(e["solve_s"] for e in log)
+        best.iterations = sum(e["iterations"] for e in log)
+        best.nfev = len(log)
+        return best
+
+    # ------------------------------------------------------------------
+    def _cold(self, problem, log, results) -> Solution:
+        o = self.options
+        base = (problem.initial_guess() if problem.initial_guess is not None
+                else _linear_guess(problem))
+        rescaled = InitialGuess(t=base.t * (problem.tf_guess / base.tf), x=base.x, u=base.u)
+        starts = [(base, o.screen_intervals[0]), (rescaled, o.screen_intervals[0])]
+        starts += [(base, n) for n in o.screen_intervals[1:]]
+        cap = min(problem.tf_upper, o.coarse_tf_cap * max(problem.tf_guess, base.tf))
+        candidates: list[tuple[_Level, float]] = []
+        failures: list[Solution] = []
+        for k, (g, n) in enumerate(starts):
+            lv, cap_k = self._solve_level(problem, g, RadauMesh.uniform(n, o.degree), cap,
+                                          log, f"screen {k}")
+            if lv.res.success:
+                candidates.append((lv, cap_k))
+            else:
+                failures.append(self._failed(problem, lv))
+        if not candidates:
+            sol = min(failures, key=_rank)
+            if all(f.status == INFEASIBLE for f in failures):
+                sol.status = INFEASIBLE
+            results.append(sol)
+            return sol
+        candidates.sort(key=lambda c: (_pinned(c[0]) > o.max_control_on_bounds, c[0].J))
+        seen: list[float] = []
+        for lv, cap_k in candidates:
+            if any(abs(lv.J - J) < 10 * o.mesh_tol for J in seen):
+                continue          # the same local solution from another start
+            seen.append(lv.J)
+            sol = self._refine(problem, [lv], cap_k, log)
+            results.append(sol)
+            if sol.success:
+                return sol
+        return min(results, key=_rank)
+
+    def _warm(self, problem, guess, log) -> Solution:
+        o = self.options
+        g = guess.as_guess() if isinstance(guess, Solution) else guess
+        meshes = guess.info.get("meshes") if isinstance(guess, Solution) else None
+        n = meshes[-2] if meshes and len(meshes) > 1 else o.screen_intervals[0]
+        lv, cap = self._solve_level(problem, g, RadauMesh.uniform(n, o.degree), None, log, "warm")
+        if not lv.res.success:
+            return self._failed(problem, lv)
+        return self._refine(problem, [lv], cap, log)
+
+    def _solve_level(self, problem, g, mesh, cap, log, label) -> tuple[_Level, float | None]:
+        """Solve on one mesh; lift the final-time cap while the answer sits on it."""
+        o = self.options
+        while True:
+            pr = problem
+            if cap is not None and cap < problem.tf_upper:
+                pr = dataclasses.replace(problem, tf_upper=cap)
+            t0 = time.perf_counter()
+            tr = transcribe(pr, mesh, tol=o.nlp_tol, max_iter=o.max_iter)
+            build = time.perf_counter() - t0
+            res = tr.solve(tr.pack(g))
+            log.append({"stage": label, "intervals": mesh.intervals, "status": res.return_status,
+                        "iterations": res.iterations, "objective": res.objective,
+                        "build_s": build, "solve_s": res.solve_s, "tf_cap": pr.tf_upper})
+            lv = _Level(tr, res)
+            if not res.success or cap is None or cap >= problem.tf_upper:
+                return lv, cap
+            if tr.unpack(res.w)[0] < cap * (1.0 - 1e-6):
+                return lv, cap
+            # On the cap: not an optimum of the free-time problem.  Lift it.
+            cap = min(2.0 * cap, problem.tf_upper)
+            g = _guess_from(tr, res)
+
+    def _refine(self, problem, levels: list[_Level], cap, log) -> Solution:
+        """Double the mesh until the objective settles and the re-simulation agrees."""
+        o = self.options
+        problems: list[str] = []
+        sol = None
+        for _ in range(o.max_refinements + 1):
+            lv = levels[-1]
+            settled = (len(levels) >= 2 and lv.tr.mesh.intervals >= o.min_intervals
+                       and abs(levels[-1].J - levels[-2].J) < o.mesh_tol)
+            if settled:
+                sol, problems = self._verify(problem, levels)
+                if not problems or not any("re-simulat" in p for p in problems):
+                    break
+            g = _guess_from(lv.tr, lv.res)
+            nxt, cap = self._solve_level(problem, g, lv.tr.mesh.refined(), cap, log, "refine")
+            if not nxt.res.success:
+                break
+            levels.append(nxt)
+        if sol is None or sol.objective != levels[-1].J:
+            sol, problems = self._verify(problem, levels)
+        if problems:
+            sol.status = NOT_CONVERGED
+            sol.message = "Rejected a candidate: " + "; ".join(problems) + "."
+        else:
+            sol.status = OPTIMAL
+            sol.message = (f"Optimal: IPOPT converged on {levels[-1].tr.mesh.intervals} intervals"
+                           f" (degree {o.degree}), mesh change {sol.checks['mesh_change']:.1e}, "
+                           f"re-simulation error {sol.checks['resim_max_rel_error']:.1e}.")
+        return sol
+
+    def _verify(self, problem, levels: list[_Level]) -> tuple[Solution, list[str]]:
+        o = self.options
+        last = levels[-1]
+        # Re-express on the original problem: a final-time cap that is not active
+        # does not change the optimality conditions.
+        tr = dataclasses.replace(last.tr, problem=problem)
+        sol = _solution(tr, last.res, self.method)
+        change = abs(levels[-1].J - levels[-2].J) if len(levels) > 1 else math.inf
+        sol.info["meshes"] = [lv.tr.mesh.intervals for lv in levels]
+        t0 = time.perf_counter()
+        checks = sol.check()
+        sol.timings["check"] = time.perf_counter() - t0
+        sol.checks.update(mesh_change=change, mesh_converged=change < o.mesh_tol,
+                          nlp_status=last.res.return_status)
+        problems = []
+        if not change < o.mesh_tol:
+            problems.append(f"the mesh did not converge (last change {change:.2e}, tolerance "
+                            f"{o.mesh_tol:.0e}); raise solver.max_mesh_iterations")
+        if not checks["resim_max_rel_error"] <= o.resim_tol:
+            problems.append(f"re-simulating the control with solve_ivp misses the final state "
+                            f"by {checks['resim_max_rel_error']:.2e} (relative, tolerance "
+                            f"{o.resim_tol:.0e})")
+        if checks.get("control_on_bounds_fraction", 0.0) > o.max_control_on_bounds:
+            problems.append(f"the control is on its bounds at "
+                            f"{100 * checks['control_on_bounds_fraction']:.0f} % of the points,"
+                            f" the signature of a poor local solution")
+        if checks.get("tf_at_bound") and problem.tf_upper >= SAFEGUARD_TF:
+            problems.append("the final time ran into its safeguard bound")
+        return sol, problems
+
+    def _failed(self, problem, lv: _Level) -> Solution:
+        res, tr = lv.res, lv.tr
+        sol = _solution(dataclasses.replace(tr, problem=problem), res, self.method)
+        infeasible = res.return_status in IPOPT_INFEASIBLE
+        sol.status = INFEASIBLE if infeasible else NOT_CONVERGED
+        if infeasible:
+            sol.message = (f"No trajectory satisfies the constraints: IPOPT reported "
+                           f"{res.return_status} on {tr.mesh.intervals} intervals from every "
+                           f"start. The mission is probably unreachable for this vehicle: loosen "
+                           f"the limits (heat load, dynamic pressure, final time) or strengthen "
+                           f"the engine.")
+        else:
+            sol.message = (f"IPOPT stopped with {res.return_status} on {tr.mesh.intervals} "
+                           f"intervals after {res.iterations} iterations; try a warm start from "
+                           f"a neighbouring solution or raise solver.max_iter.")
+        sol.checks["nlp_status"] = res.return_status
+        return sol
+
+
+#: A final-time upper bound at or above this is a safeguard, not a user limit (s).
+SAFEGUARD_TF = 3000.0
+
+
+def _pinned(lv: _Level) -> float:
+    """Fraction of control points on a bound."""
+    pr = lv.tr.problem
+    _tf, _x, u = lv.tr.unpack(lv.res.w)
+    lo = np.asarray(pr.u_lower, float)[:, None]
+    hi = np.asarray(pr.u_upper, float)[:, None]
+    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    return float(((np.abs(u - lo) < 1e-4 * span) | (np.abs(u - hi) < 1e-4 * span)).mean())
+
+
+# ----------------------------------------------------------------------
+def _rank(sol: Solution) -> tuple:
+    """Order candidates: optimal first, then by objective."""
+    return (not sol.success, sol.status == INFEASIBLE, sol.objective)
+
+
+def _linear_guess(problem: OptimalControlProblem) -> InitialGuess:
+    """Straight lines between the boundary values, controls mid-range (when zero is outside)."""
+    t = np.linspace(0.0, problem.tf_guess, 21)
+    x = np.zeros((problem.n_x, t.size))
+    for i in range(problem.n_x):
+        xf = problem.final_equalities.get(i, problem.x0[i])
+        x[i] = np.linspace(problem.x0[i], xf, t.size)
+    u = np.zeros((problem.n_u, t.size))
+    for i in range(problem.n_u):
+        lo, hi = problem.u_lower[i], problem.u_upper[i]
+        u[i] = np.clip(0.0, lo, hi) if math.isfinite(lo) and math.isfinite(hi) else 0.0
+    return InitialGuess(t=t, x=x, u=u)
+
+
+def _unique_nodes(tr: Transcription) -> np.ndarray:
+    """Indices of the state nodes without the duplicated interval starts."""
+    d, K = tr.mesh.degree, tr.mesh.intervals
+    keep = [0] + [k * (d + 1) + j for k in range(K) for j in range(1, d + 1)]
+    return np.asarray(keep)
+
+
+def _control_polynomials(tr: Transcription, u: np.ndarray, tf: float):
+    """Per-interval Lagrange polynomials through the Radau control values: ``u(t)``."""
+    d, K = tr.mesh.degree, tr.mesh.intervals
+    tb = tr.mesh.breakpoints * tf
+    tc = tr.tau_colloc.reshape(K, d) * tf
+    uc = u.reshape(u.shape[0], K, d)
+    coefs = [[list(np.polyfit(tc[k] - tb[k], uc[i, k], d - 1)) for k in range(K)]
+             for i in range(u.shape[0])]
+    starts = list(tb[:-1])
+    nu = u.shape[0]
+
+    def control(t: float) -> np.ndarray:
+        k = min(max(bisect.bisect_right(starts, t) - 1, 0), K - 1)
+        s = t - starts[k]
+        out = np.empty(nu)
+        for i in range(nu):
+            acc = 0.0
+            for c in coefs[i][k]:       # Horner
+                acc = acc * s + c
+            out[i] = acc
+        return out
+
+    return control
+
+
+def _guess_from(tr: Transcription, res: NLPResult) -> InitialGuess:
+    tf, x, u = tr.unpack(res.w)
+    keep = _unique_nodes(tr)
+    control = _control_polynomials(tr, u, tf)
+    t = tr.tau_nodes[keep] * tf
+    uu = np.array([control(ti) for ti in t]).T
+    return InitialGuess(t=t, x=x[:, keep], u=uu)
+
+
+def _solution(tr: Transcription, res: NLPResult, method: str) -> Solution:
+    pr = tr.problem
+    tf, x, u = tr.unpack(res.w)
+    keep = _unique_nodes(tr)
+    control = _control_polynomials(tr, u, tf)
+    t = tr.tau_nodes[keep] * tf
+    uu = np.array([control(ti) for ti in t]).T
+    lam = tr.costates(res)[:, keep]
+    sens = dict(zip(pr.parameter_names, (float(v) for v in -res.lam_p), strict=True))
+    xs = np.asarray(pr.x_scale, float)
+    mult = {pr.state_names[i]: float(res.lam_w[tr.idx_x[i, -1]] / xs[i])
+            for i in (*pr.final_equalities, *pr.final_upper)}
+    sol = Solution(problem=pr, method=method, status=NOT_CONVERGED, message="", t=t,
+                   x=x[:, keep], u=uu, control=control, objective=res.objective, costates=lam,
+                   parameter_sensitivity=sens, constraint_multipliers=mult,
+                   timings={"build": tr.build_s, "solve": res.solve_s},
+                   info={"mesh_intervals": tr.mesh.intervals, "degree": tr.mesh.degree,
+                         "nlp_status": res.return_status})
+    if pr.meta.get("case") is not None:
+        sol.info["range_ft"] = _radau_range(tr, res, pr.meta["case"])[keep]
+    return sol
+
+
+def _radau_range(tr: Transcription, res: NLPResult, case) -> np.ndarray:
+    """Ground range at every node by the collocation polynomial's own quadrature, ft."""
+    tf, x, _u = tr.unpack(res.w)
+    d, K = tr.mesh.degree, tr.mesh.intervals
+    C, _ = _radau_matrices(d)
+    Ainv = np.linalg.inv(C[1:, :])
+    rate = case.eom.range_rate(list(x))
+    out = np.zeros(x.shape[1])
+    start = 0.0
+    for k in range(K):
+        cols = slice(k * (d + 1), (k + 1) * (d + 1))
+        r = rate[cols][1:] * tr.mesh.fractions[k] * tf
+        vals = (r - start * C[0, :]) @ Ainv
+        out[k * (d + 1)] = start
+        out[k * (d + 1) + 1:(k + 1) * (d + 1)] = vals
+        start = vals[-1]
+    return out
