@@ -1,6 +1,8 @@
-"""Solvers of optimal-control problems: direct collocation and (separately) indirect shooting."""
+"""Solvers of optimal-control problems: direct collocation and indirect shooting."""
 
 from .collocation import RadauMesh, clear_cache, transcribe
 from .direct import DirectCollocation, DirectOptions
+from .driver import METHODS, solve
 
-__all__ = ["DirectCollocation", "DirectOptions", "RadauMesh", "clear_cache", "transcribe"]
+__all__ = ["METHODS", "DirectCollocation", "DirectOptions", "RadauMesh", "clear_cache", "solve",
+           "transcribe"]

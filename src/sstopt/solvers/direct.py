@@ -62,6 +62,8 @@ class DirectOptions:
         horizons on coarse meshes produce artefacts that seem to beat the
         optimum.  The cap is doubled whenever the answer sits on it, so the
         final answer never depends on it.
+    graph : {"MX", "SX"}
+        CasADi graph of the NLP (see :func:`~sstopt.solvers.collocation.transcribe`).
     """
 
     screen_intervals: tuple[int, ...] = (16, 24)
@@ -74,6 +76,7 @@ class DirectOptions:
     resim_tol: float = 1e-4
     max_control_on_bounds: float = 0.3
     coarse_tf_cap: float = 1.6
+    graph: str = "MX"
 
     @classmethod
     def from_case(cls, case) -> DirectOptions:
@@ -195,7 +198,7 @@ class DirectCollocation:
             if cap is not None and cap < problem.tf_upper:
                 pr = dataclasses.replace(problem, tf_upper=cap)
             t0 = time.perf_counter()
-            tr = transcribe(pr, mesh, tol=o.nlp_tol, max_iter=o.max_iter)
+            tr = transcribe(pr, mesh, tol=o.nlp_tol, max_iter=o.max_iter, graph=o.graph)
             build = time.perf_counter() - t0
             res = tr.solve(tr.pack(g))
             log.append({"stage": label, "intervals": mesh.intervals, "status": res.return_status,
