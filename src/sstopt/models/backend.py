@@ -9,11 +9,9 @@ expressions (collocation, exact derivatives, adjoint equations).
 
 from __future__ import annotations
 
-from types import ModuleType
-from typing import Any
-
 import math
-from types import SimpleNamespace
+from types import ModuleType, SimpleNamespace
+from typing import Any
 
 import casadi as ca
 import numpy as np

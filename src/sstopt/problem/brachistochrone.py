@@ -70,6 +70,7 @@ def brachistochrone_time(x_f: float, drop: float, g: float) -> float:
     the time is ``phi sqrt(r / g)``.
     """
     ratio = x_f / drop
-    phi = brentq(lambda p: (p - math.sin(p)) - ratio * (1.0 - math.cos(p)), 1e-6, 2 * math.pi - 1e-9)
+    phi = brentq(lambda p: (p - math.sin(p)) - ratio * (1.0 - math.cos(p)),
+                 1e-6, 2 * math.pi - 1e-9)
     r = drop / (1.0 - math.cos(phi))
     return phi * math.sqrt(r / g)
