@@ -17,6 +17,8 @@ import casadi as ca
 import numpy as np
 
 _CASADI_TYPES = (ca.SX, ca.MX, ca.DM)
+_CASADI_TYPE_SET = frozenset(_CASADI_TYPES)
+_SCALAR_TYPES = frozenset((float, int, np.float64))
 
 
 def is_symbolic(*args: Any) -> bool:
@@ -42,8 +44,12 @@ def ops(*args: Any) -> ModuleType | SimpleNamespace:
     ``fabs`` and ``sign`` with the same meaning, which is all the models use.
     Plain Python floats (including numpy float64 scalars) get :data:`scalar`.
     """
-    if is_symbolic(*args):
-        return ca
-    if all(isinstance(a, (float, int)) for a in args):
-        return scalar
-    return np
+    all_scalar = True
+    for a in args:
+        t = type(a)
+        if t in _SCALAR_TYPES:
+            continue
+        if t in _CASADI_TYPE_SET or isinstance(a, _CASADI_TYPES):
+            return ca
+        all_scalar = False
+    return scalar if all_scalar else np

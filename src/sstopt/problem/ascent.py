@@ -9,7 +9,7 @@ import numpy as np
 
 from ..config.case import Case
 from ..models.eom import STATE_NAMES
-from .ocp import InitialGuess, OptimalControlProblem
+from .ocp import InitialGuess, OptimalControlProblem, ProblemInfeasible
 
 #: Index of each state in ``x = [E, h, gamma, W, Q]``.
 IE, IH, IGAMMA, IW, IQ = range(5)
@@ -20,6 +20,13 @@ IE, IH, IGAMMA, IW, IQ = range(5)
 #: below the poor local solutions' dives (35,000 ft); a solution touching it is
 #: reported as such by the solution checks.
 DEFAULT_DIVE_LIMIT_FT = 120_000.0
+
+#: Relative back-off of the dynamic-pressure limit in the transcription.  The NLP
+#: enforces ``q <= q_max (1 - Q_LIMIT_BACKOFF)`` at its collocation points, so that
+#: the flight re-simulated from the control (whose altitude differs from the
+#: collocation solution by a few feet, i.e. q by a few 1e-4) honours ``q_max``
+#: everywhere.  The payload cost is about 1e-3 of the limit's own cost.
+Q_LIMIT_BACKOFF = 1e-3
 
 #: Scale of the non-dimensional heat load ``Q`` for the NLP (the seed's optimum has Q = 142).
 Q_SCALE = 100.0
@@ -101,7 +108,7 @@ def ascent_problem(case: Case) -> OptimalControlProblem:
         def path(x, u, p):
             return eom.evaluate(x, u[0]).q
 
-        path_upper = [m.q_max_psf]
+        path_upper = [m.q_max_psf * (1.0 - Q_LIMIT_BACKOFF)]
         path_scale = [m.q_max_psf]
         path_names = ("q_psf",)
 
@@ -208,6 +215,7 @@ def energy_state_guess(case: Case, n_energy: int = 80, heat_weight: float | None
     eom = case.eom
     so = case.solver
     W0 = case.vehicle.W0_lb
+    check_can_accelerate(case)
     if (heat_weight is None and case.C_Q is not None
             and _energy_path(case, n_energy, 0.0)[4][-1] > case.C_Q):
         # Heat weight (lb of fuel per unit Q) that brings the path's heat load to
@@ -241,6 +249,42 @@ def energy_state_guess(case: Case, n_energy: int = 80, heat_weight: float | None
     alpha = np.clip(np.nan_to_num(alpha, nan=0.0), lo, hi)
     W = np.minimum(W, W0)
     return InitialGuess(t=t, x=np.vstack([E, h, gamma, W, Q]), u=alpha[None, :])
+
+
+def check_can_accelerate(case: Case, n_h: int = 200, n_alpha: int = 61) -> float:
+    """Largest ``T cos(alpha + eps) - D`` (lb) at the initial energy over altitude and alpha.
+
+    ``dE/dt = V (T cos(alpha + eps) - D) / W``: if thrust minus drag is
+    negative at every altitude below the initial energy height and every
+    allowed angle of attack, the energy can never rise above ``E0`` and the
+    mission is unreachable.  Checked on a grid of ``n_h`` altitudes (from the
+    altitude floor, or 60,000 ft below ``h0``, up to where the speed falls to
+    a tenth of ``V0``) and ``n_alpha`` angles.
+
+    Raises
+    ------
+    ProblemInfeasible
+        When the margin is not positive anywhere on the grid.
+    """
+    m = case.mission
+    eom = case.eom
+    so = case.solver
+    E0 = case.E0_ft
+    h_lo = m.h_min_ft if m.h_min_ft is not None else m.h0_ft - 60_000.0
+    h_hi = E0 - (0.1 * case.V0_fps) ** 2 / (2.0 * case.planet.g_fps2)
+    H, A = np.meshgrid(np.linspace(h_lo, h_hi, n_h),
+                       np.radians(np.linspace(so.alpha_min_deg, so.alpha_max_deg, n_alpha)))
+    EE = np.full_like(H, E0)
+    fs = eom.evaluate([EE, H, 0 * H, np.full_like(H, case.vehicle.W0_lb), 0 * H], A)
+    margin = fs.T * np.cos(A + eom.vehicle.propulsion.thrust_axis_rad) - fs.D
+    best = float(np.max(margin))
+    if not best > 0.0:
+        raise ProblemInfeasible(
+            f"the vehicle cannot gain energy at the initial condition: thrust minus drag is at "
+            f"most {best:.4g} lb over altitudes {h_lo:.0f} to {h_hi:.0f} ft and angles of attack "
+            f"{so.alpha_min_deg:g} to {so.alpha_max_deg:g} deg, so Mach {m.machf:g} is out of "
+            f"reach; strengthen the engine (C1) or reduce drag (CD0, S)")
+    return best
 
 
 def _energy_path(case: Case, n_energy: int, heat_weight: float, n_h: int = 200):

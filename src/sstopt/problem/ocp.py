@@ -31,6 +31,13 @@ from typing import Any
 import numpy as np
 
 
+class ProblemInfeasible(ValueError):
+    """Raised by a problem's guess builder when it can prove that no trajectory exists.
+
+    Solvers turn it into a solution with status "infeasible" and this message.
+    """
+
+
 @dataclass(frozen=True)
 class InitialGuess:
     """A trajectory guess: times ``t`` (s), states ``x`` (n_x by n_t), controls ``u`` (n_u by n_t).

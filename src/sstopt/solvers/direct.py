@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..problem.ocp import InitialGuess, OptimalControlProblem
+from ..problem.ocp import InitialGuess, OptimalControlProblem, ProblemInfeasible
 from ..solution import INFEASIBLE, NOT_CONVERGED, OPTIMAL, Solution
 from .collocation import NLPResult, RadauMesh, Transcription, _radau_matrices, transcribe
 
@@ -147,8 +147,14 @@ class DirectCollocation:
     # ------------------------------------------------------------------
     def _cold(self, problem, log, results) -> Solution:
         o = self.options
-        base = (problem.initial_guess() if problem.initial_guess is not None
-                else _linear_guess(problem))
+        try:
+            base = (problem.initial_guess() if problem.initial_guess is not None
+                    else _linear_guess(problem))
+        except ProblemInfeasible as exc:
+            sol = _unsolved(problem, self.method, INFEASIBLE,
+                            f"No trajectory exists: {exc}.")
+            results.append(sol)
+            return sol
         rescaled = InitialGuess(t=base.t * (problem.tf_guess / base.tf), x=base.x, u=base.u)
         starts = [(base, o.screen_intervals[0]), (rescaled, o.screen_intervals[0])]
         starts += [(base, n) for n in o.screen_intervals[1:]]
@@ -324,6 +330,14 @@ def _linear_guess(problem: OptimalControlProblem) -> InitialGuess:
         lo, hi = problem.u_lower[i], problem.u_upper[i]
         u[i] = np.clip(0.0, lo, hi) if math.isfinite(lo) and math.isfinite(hi) else 0.0
     return InitialGuess(t=t, x=x, u=u)
+
+
+def _unsolved(problem: OptimalControlProblem, method: str, status: str, message: str) -> Solution:
+    """A solution object for a problem no solver ran on: the initial point only."""
+    x0 = np.asarray(problem.x0, float)[:, None]
+    u0 = np.zeros((problem.n_u, 1))
+    return Solution(problem=problem, method=method, status=status, message=message,
+                    t=np.zeros(1), x=x0, u=u0, control=lambda t: u0[:, 0], objective=math.nan)
 
 
 def _unique_nodes(tr: Transcription) -> np.ndarray:

@@ -1,0 +1,22 @@
+"""Shared, module-independent solutions (each solved once per test session)."""
+
+from __future__ import annotations
+
+import pytest
+
+from sstopt.config.loader import load_case
+from sstopt.solvers import solve
+
+HEAT_LIMIT = 2.48e5  # BTU/ft^2, the seed's heat-constrained cases
+
+
+@pytest.fixture(scope="session")
+def baseline_solution():
+    """The heat-unconstrained baseline, direct collocation from a cold start."""
+    return solve(load_case("baseline"))
+
+
+@pytest.fixture(scope="session")
+def heat_limited_solution():
+    """The baseline with Q(tf) <= 2.48e5 BTU/ft^2."""
+    return solve(load_case("baseline", [f"mission.heat_load_max_BTU_ft2={HEAT_LIMIT}"]))

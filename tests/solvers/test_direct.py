@@ -1,0 +1,156 @@
+"""Direct collocation on the SSTO ascent: the seed's answers, checks, limits, failures.
+
+Tolerances: W(tf)/W0 within 0.002 of the seed (the reconstruction of S, K_Q and
+the propulsion exponents leaves about 4e-4 on the baseline, MODEL.md 2-3).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sstopt.config.loader import case_with, load_case
+from sstopt.problem import ascent_problem
+from sstopt.seed import seed_results
+from sstopt.solvers import DirectCollocation, solve
+
+SEED = seed_results()["table2_final_values"]
+
+
+def test_baseline_matches_seed(baseline_solution):
+    s = baseline_solution
+    assert s.status == "optimal", s.message
+    seed = SEED["unconstrained"]["baseline"]["W_ratio"]
+    assert s.summary()["W_ratio"] == pytest.approx(seed, abs=0.002)
+
+
+def test_baseline_reaches_the_orbit_condition(baseline_solution):
+    s = baseline_solution
+    case = s.case
+    assert s.x[0, -1] == pytest.approx(case.Ef_ft, rel=1e-9)
+    assert s.x[1, -1] == pytest.approx(case.mission.hf_ft, abs=1e-3)
+    assert s.flight().mach[-1] == pytest.approx(25.0, rel=1e-9)
+    # The seed's shape: dives below the initial altitude, then climbs.
+    assert s.x[1].min() < -5_000.0
+    assert s.summary()["peak_q_psf"] == pytest.approx(9000.0, rel=0.15)
+
+
+def test_resimulation_with_solve_ivp(baseline_solution, heat_limited_solution):
+    for s in (baseline_solution, heat_limited_solution):
+        errs = s.checks["resim_final_rel_errors"]
+        assert errs["h"] < 1e-4 and errs["V"] < 1e-4, errs
+        # and an independent integration here, at other tolerances
+        sim = s.resimulate(rtol=1e-9)
+        assert sim.success
+        V = s.case.eom.speed(sim.y[0, -1], sim.y[1, -1])
+        assert abs(V - 25_000.0) / 25_000.0 < 1e-4
+        assert abs(sim.y[1, -1] - 200_000.0) / 200_000.0 < 1e-4
+
+
+def test_heat_limit_matches_seed_and_costs_payload(baseline_solution, heat_limited_solution):
+    s = heat_limited_solution
+    assert s.status == "optimal", s.message
+    sm = s.summary()
+    assert sm["W_ratio"] == pytest.approx(SEED["constrained"]["baseline"]["W_ratio"], abs=0.002)
+    assert sm["W_ratio"] < baseline_solution.summary()["W_ratio"]
+    assert sm["heat_load_BTU_ft2"] == pytest.approx(2.48e5, rel=1e-6)
+    assert sm["tf_s"] < baseline_solution.tf  # the seed: a much shorter flight
+
+
+def test_mesh_refinement_converged(baseline_solution):
+    c = baseline_solution.checks
+    assert c["mesh_converged"] and c["mesh_change"] < 1e-6
+    assert len(baseline_solution.info["meshes"]) >= 2
+
+
+def test_costates_have_the_indirect_form(baseline_solution):
+    """Estimates of dJ/dx, J = -W(tf)/W0: lambda_W(tf) = -1/W0, lambda_gamma(tf) = 0, H = 0."""
+    s = baseline_solution
+    W0 = s.case.vehicle.W0_lb
+    lam = s.costates
+    assert lam.shape == s.x.shape
+    assert lam[3, -1] * W0 == pytest.approx(-1.0, rel=1e-6)
+    assert abs(lam[2, -1]) < 1e-6
+    f = s.problem.numeric_dynamics
+    H = np.array([lam[:, k] @ f(list(s.x[:, k]), list(s.u[:, k])) for k in range(s.t.size)])
+    # scale: |lambda_W * dW/dt| ~ fuel flow / W0
+    scale = np.max(np.abs(lam[3] * s.flight().Wf))
+    assert np.max(np.abs(H)) < 0.05 * scale
+
+
+def test_parameter_sensitivity_matches_finite_difference(baseline_solution):
+    s = baseline_solution
+    d = 0.01 * 0.024
+    plus = solve(case_with(s.case, {"vehicle.aero.CD0": 0.024 + d}), guess=s)
+    minus = solve(case_with(s.case, {"vehicle.aero.CD0": 0.024 - d}), guess=s)
+    assert plus.success and minus.success
+    fd = (plus.objective - minus.objective) / (2 * d)
+    adj = s.parameter_sensitivity["vehicle.aero.CD0"]
+    assert adj == pytest.approx(fd, rel=0.02)
+
+
+def test_warm_start_from_a_neighbour_is_quick_and_equal(baseline_solution):
+    s = baseline_solution
+    case = case_with(s.case, {"vehicle.aero.CD0": 0.024 * 1.05})
+    warm = solve(case, guess=s)
+    cold = solve(case)
+    assert warm.success and cold.success
+    assert warm.objective == pytest.approx(cold.objective, abs=2e-6)
+    assert warm.iterations < cold.iterations
+
+
+def test_dynamic_pressure_limit_holds_on_the_resimulated_flight(baseline_solution):
+    case = load_case("baseline", ["mission.q_max_psf=3000"])
+    s = solve(case)
+    assert s.status == "optimal", s.message
+    t = np.linspace(0.0, s.tf, 4001)
+    sim = s.resimulate(t_eval=t)
+    alpha = np.array([s.control(ti)[0] for ti in t])
+    q = case.eom.evaluate(list(sim.y), alpha).q
+    assert q.max() <= 3000.0
+    assert s.summary()["W_ratio"] < baseline_solution.summary()["W_ratio"] - 1e-3
+
+
+def test_too_small_heat_load_is_infeasible():
+    s = solve(load_case("baseline", ["mission.heat_load_max_BTU_ft2=1000"]))
+    assert s.status != "optimal"
+    assert s.status == "infeasible"
+    assert "unreachable" in s.message or "No trajectory" in s.message
+
+
+def test_too_weak_engine_is_refused_with_the_reason():
+    s = solve(load_case("baseline", ["vehicle.propulsion.C1=0.01"]))
+    assert s.status == "infeasible"
+    assert "cannot gain energy" in s.message
+    assert math.isnan(s.objective)
+    s.summary()  # still reportable
+
+
+def test_brachistochrone_through_the_same_interface():
+    from sstopt.problem.brachistochrone import brachistochrone_problem
+
+    p = brachistochrone_problem()
+    s = DirectCollocation().solve(p)
+    assert s.status == "optimal", s.message
+    assert s.tf == pytest.approx(p.meta["analytic_tf"], rel=1e-8)
+    # H = lambda^T f = -1 along the optimum (J = tf)
+    lam = s.costates
+    H = [lam[:, k] @ p.numeric_dynamics(list(s.x[:, k]), list(s.u[:, k]))
+         for k in range(s.t.size)]
+    np.testing.assert_allclose(H, -1.0, atol=5e-3)
+
+
+def test_poor_candidates_are_not_called_optimal():
+    """A solve that cannot refine its mesh far enough reports not_converged."""
+    import dataclasses
+
+    from sstopt.solvers import DirectOptions
+
+    case = load_case("baseline")
+    opts = dataclasses.replace(DirectOptions.from_case(case), max_refinements=0,
+                               screen_intervals=(8,))
+    s = DirectCollocation(opts).solve(ascent_problem(case))
+    assert s.status == "not_converged"
+    assert "mesh" in s.message or "re-simulat" in s.message
