@@ -189,7 +189,10 @@ class DirectCollocation:
     def _warm(self, problem, guess, log) -> Solution:
         o = self.options
         g = guess.as_guess() if isinstance(guess, Solution) else guess
-        meshes = guess.info.get("meshes") if isinstance(guess, Solution) else None
+        # a Solution carries its mesh history in info; an InitialGuess may carry the same
+        # hint as an optional ``meshes`` attribute (e.g. sstopt.studies.sweep's compact guess)
+        meshes = (guess.info.get("meshes") if isinstance(guess, Solution)
+                  else getattr(guess, "meshes", None))
         n = meshes[-2] if meshes and len(meshes) > 1 else o.screen_intervals[0]
         lv, cap = self._solve_level(problem, g, RadauMesh.uniform(n, o.degree), None, log, "warm")
         if not lv.res.success:
