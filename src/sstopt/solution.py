@@ -10,6 +10,7 @@ range, ...) are derived on demand from the case's one model definition.
 
 from __future__ import annotations
 
+import bisect
 import math
 import weakref
 from collections.abc import Callable
@@ -100,8 +101,21 @@ class Solution:
 
     def as_guess(self) -> InitialGuess:
         """This solution as the starting point of another solve."""
+        meshes = self.info.get("meshes")
         return InitialGuess(t=self.t.copy(), x=self.x.copy(), u=self.u.copy(),
-                            costates=None if self.costates is None else self.costates.copy())
+                            costates=None if self.costates is None else self.costates.copy(),
+                            meshes=tuple(meshes) if meshes else None)
+
+    def __reduce__(self):
+        """Pickle an ascent solution by its case; the problem is rebuilt on loading.
+
+        (Problems hold closures over the model; the case is plain data.)
+        """
+        case = self.case
+        if case is None:
+            raise TypeError("only ascent solutions (with a case) can be pickled")
+        state = {k: v for k, v in self.__dict__.items() if k != "problem"}
+        return (_rebuild_ascent_solution, (case, state))
 
     # ------------------------------------------------------------------
     def resimulate(self, rtol: float = 1e-10, atol: float = 1e-10, t_eval=None):
@@ -219,6 +233,45 @@ class Solution:
         if case is None:
             raise TypeError("this solution is not an ascent: no case in problem.meta")
         return case
+
+
+def _rebuild_ascent_solution(case, state: dict) -> Solution:
+    from .problem.ascent import ascent_problem
+
+    sol = Solution.__new__(Solution)
+    sol.__dict__.update(state)
+    sol.problem = ascent_problem(case)
+    return sol
+
+
+@dataclass(frozen=True)
+class PiecewisePolynomialControl:
+    """A control made of one polynomial per mesh interval (picklable).
+
+    Parameters
+    ----------
+    starts : tuple of float
+        Start time of each interval, s (increasing).
+    coefficients : tuple
+        ``coefficients[i][k]``: polynomial coefficients of control ``i`` on
+        interval ``k``, highest power first, in ``t - starts[k]``.
+    """
+
+    starts: tuple[float, ...]
+    coefficients: tuple[tuple[tuple[float, ...], ...], ...]
+
+    def __call__(self, t: float) -> np.ndarray:
+        """Control values at time ``t`` (s); extrapolates outside the intervals."""
+        starts = self.starts
+        k = min(max(bisect.bisect_right(starts, t) - 1, 0), len(starts) - 1)
+        s = t - starts[k]
+        out = np.empty(len(self.coefficients))
+        for i, ci in enumerate(self.coefficients):
+            acc = 0.0
+            for c in ci[k]:          # Horner
+                acc = acc * s + c
+            out[i] = acc
+        return out
 
 
 _DYN_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

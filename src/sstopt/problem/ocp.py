@@ -43,13 +43,16 @@ class InitialGuess:
     """A trajectory guess: times ``t`` (s), states ``x`` (n_x by n_t), controls ``u`` (n_u by n_t).
 
     ``costates`` (n_x by n_t), when known, are the adjoints of the same
-    problem in physical units (dJ/dx).
+    problem in physical units (dJ/dx).  ``meshes``, when known, lists the
+    collocation meshes (intervals) the guess was solved on, a hint for warm
+    starts.
     """
 
     t: np.ndarray
     x: np.ndarray
     u: np.ndarray
     costates: np.ndarray | None = None
+    meshes: tuple[int, ...] | None = None
 
     @property
     def tf(self) -> float:

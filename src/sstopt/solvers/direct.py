@@ -14,7 +14,6 @@ guesses, and reports "not_converged" or "infeasible" with the reason.
 
 from __future__ import annotations
 
-import bisect
 import dataclasses
 import math
 import time
@@ -24,7 +23,13 @@ from typing import Any
 import numpy as np
 
 from ..problem.ocp import InitialGuess, OptimalControlProblem, ProblemInfeasible
-from ..solution import INFEASIBLE, NOT_CONVERGED, OPTIMAL, Solution
+from ..solution import (
+    INFEASIBLE,
+    NOT_CONVERGED,
+    OPTIMAL,
+    PiecewisePolynomialControl,
+    Solution,
+)
 from .collocation import NLPResult, RadauMesh, Transcription, _radau_matrices, transcribe
 
 #: IPOPT statuses that mean the constraints could not be satisfied.
@@ -339,8 +344,9 @@ def _unsolved(problem: OptimalControlProblem, method: str, status: str, message:
     """A solution object for a problem no solver ran on: the initial point only."""
     x0 = np.asarray(problem.x0, float)[:, None]
     u0 = np.zeros((problem.n_u, 1))
+    control = PiecewisePolynomialControl((0.0,), tuple(((float(v),),) for v in u0[:, 0]))
     return Solution(problem=problem, method=method, status=status, message=message,
-                    t=np.zeros(1), x=x0, u=u0, control=lambda t: u0[:, 0], objective=math.nan)
+                    t=np.zeros(1), x=x0, u=u0, control=control, objective=math.nan)
 
 
 def _unique_nodes(tr: Transcription) -> np.ndarray:
@@ -356,22 +362,9 @@ def _control_polynomials(tr: Transcription, u: np.ndarray, tf: float):
     tb = tr.mesh.breakpoints * tf
     tc = tr.tau_colloc.reshape(K, d) * tf
     uc = u.reshape(u.shape[0], K, d)
-    coefs = [[list(np.polyfit(tc[k] - tb[k], uc[i, k], d - 1)) for k in range(K)]
-             for i in range(u.shape[0])]
-    starts = list(tb[:-1])
-    nu = u.shape[0]
-
-    def control(t: float) -> np.ndarray:
-        k = min(max(bisect.bisect_right(starts, t) - 1, 0), K - 1)
-        s = t - starts[k]
-        out = np.empty(nu)
-        for i in range(nu):
-            acc = 0.0
-            for c in coefs[i][k]:       # Horner
-                acc = acc * s + c
-            out[i] = acc
-        return out
-
+    coefs = tuple(tuple(tuple(float(c) for c in np.polyfit(tc[k] - tb[k], uc[i, k], d - 1))
+                        for k in range(K)) for i in range(u.shape[0]))
+    control = PiecewisePolynomialControl(tuple(float(v) for v in tb[:-1]), coefs)
     return control
 
 
