@@ -2,6 +2,7 @@
 
 import contextlib
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -168,6 +169,26 @@ def test_solver_exception_is_reported_not_raised(monkeypatch, tmp_path):
     assert data["W_ratio"] is None
     assert "Traceback" not in err
     assert not (tmp_path / "o").exists()
+
+
+def test_write_failure_still_prints_the_json(monkeypatch, tmp_path):
+    import sstopt.report.export as export
+    from sstopt.config.loader import load_case
+
+    fake = dataclasses.replace(
+        sstopt.solvers.solve(load_case("baseline", ["vehicle.propulsion.C1=0.01"])),
+        status="optimal", message="pretend")
+    monkeypatch.setattr(sstopt.solvers, "solve", lambda case, method="direct", guess=None: fake)
+
+    def disk_full(solution, path):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(export, "write_trajectory_csv", disk_full)
+    monkeypatch.delenv("SSTOPT_DEBUG", raising=False)
+    rc, out, err = run_main("solve", "--json", "--out", str(tmp_path / "o"))
+    assert rc == 1
+    assert json.loads(out)["status"] == "optimal"
+    assert "No space left on device" in err and "Traceback" not in err
 
 
 # ---------------------------------------------------------------------------

@@ -220,7 +220,8 @@ def _add_solve(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true",
                    help="print exactly one JSON object (the summary) on stdout")
     add_out_argument(p, help="also write trajectory.csv, solution.json and the seed's "
-                             "Figures 5, 7-11 (PNG) into DIR (created if needed)")
+                             "Figures 5, 7-11 (PNG) into DIR (created if needed; written "
+                             "for a non-optimal answer too, for diagnosis)")
     p.set_defaults(run=_run_solve)
 
 
@@ -259,15 +260,17 @@ def _run_solve(args: argparse.Namespace) -> int:
                                   args.method, solve_s=time.perf_counter() - start)
         solution = None
 
+    written: list[Path] = []
+    write_failed = False
     if args.out is not None and solution is not None:
         try:
             written = _write_solve_outputs(solution, summary, prepare_out_dir(args.out))
-        except OSError as exc:
-            print(f"sstopt: error: cannot write the outputs in {args.out!r}: {exc}",
-                  file=sys.stderr)
-            return EXIT_NOT_OPTIMAL
-    else:
-        written = []
+        except Exception as exc:  # disk full, permissions, ...: still report the answer
+            if os.environ.get("SSTOPT_DEBUG"):
+                raise
+            write_failed = True
+            print(f"sstopt: error: writing the outputs in {str(args.out)!r} failed: "
+                  f"{type(exc).__name__}: {exc}", file=sys.stderr)
 
     if args.json:
         print(json.dumps(summary, allow_nan=False))
@@ -279,7 +282,7 @@ def _run_solve(args: argparse.Namespace) -> int:
         print(f"sstopt: {summary['status']}: {' '.join(str(summary['message']).split())}",
               file=sys.stderr)
         return EXIT_NOT_OPTIMAL
-    return EXIT_OK
+    return EXIT_NOT_OPTIMAL if write_failed else EXIT_OK
 
 
 def _write_solve_outputs(solution, summary: dict, out: Path) -> list[Path]:

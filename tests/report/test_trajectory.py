@@ -1,6 +1,7 @@
 """Trajectory figures 5, 7-11 and the trajectory CSV, from real solutions."""
 
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -153,6 +154,15 @@ def test_trajectory_figures_overlay_two_solutions(unconstrained, constrained, tm
 def test_figures_of_a_one_point_answer(hopeless, tmp_path):
     written = trajectory_figures(hopeless, tmp_path)
     assert all(is_png(p) for p in written)
+
+
+def test_figures_and_csv_survive_nan_histories(constrained, tmp_path):
+    x = constrained.x.copy()
+    x[:, 40:50] = np.nan
+    broken = dataclasses.replace(constrained, x=x, status="not_converged")
+    assert all(is_png(p) for p in trajectory_figures(broken, tmp_path))
+    header, rows = read_csv(write_trajectory_csv(broken, tmp_path / "t.csv"))
+    assert rows.shape[0] == broken.t.size and np.isnan(rows[45, 1])
 
 
 def test_labels_and_bad_arguments(unconstrained, constrained, hopeless, tmp_path):

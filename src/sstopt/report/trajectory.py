@@ -150,6 +150,13 @@ def _finish(ax: Axes, xlabel: str | None, ylabel: str, legend: bool = False) -> 
         ax.legend(fontsize=7)
 
 
+def _peak(values) -> float:
+    """Largest finite value of ``values`` (-inf when there is none)."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    return float(np.max(v)) if v.size else -math.inf
+
+
 def _nice_levels(lo: float, hi: float, max_n: int = 7) -> list[float]:
     """Round 1-2-5 levels between ``lo`` and ``hi`` (both > 0), at most about ``max_n``."""
     if not (lo > 0 and hi > lo and math.isfinite(hi)):
@@ -228,7 +235,7 @@ def fig07_velocity_q(solutions: Solutions, path: str | os.PathLike[str]) -> Path
     for i, (label, s) in enumerate(sols.items()):
         f = _flight(s)
         _plot(ax_v, s.t, f.V, i, label)
-        _plot(ax_q, s.t, f.q, i, f"{label}: peak {np.max(f.q):.0f} psf")
+        _plot(ax_q, s.t, f.q, i, f"{label}: peak {_peak(f.q):.0f} psf")
     _finish(ax_v, None, "velocity V (ft/s)", legend=True)
     _finish(ax_q, "time (s)", "dynamic pressure q (lb/ft^2)", legend=True)
     fig.suptitle("Fig. 7  Velocity and dynamic pressure histories", fontsize=10)
@@ -258,7 +265,7 @@ def fig08_thrust_drag_fuel(solutions: Solutions, path: str | os.PathLike[str]) -
         scales.add(round(scale, 6))
         _plot(ax_f, s.t, f.T / scale, i, f"{label}: thrust T")
         _plot(ax_f, s.t, f.D / scale, i, f"{label}: drag D", ls="--")
-        _plot(ax_w, s.t, f.Wf, i, f"{label}: peak {np.max(f.Wf):.0f} lb/s")
+        _plot(ax_w, s.t, f.Wf, i, f"{label}: peak {_peak(f.Wf):.0f} lb/s")
     scale_text = ", ".join(f"{v:.5g}" for v in sorted(scales))
     _finish(ax_f, None, f"T, D / (p_ref Ae0) (non-dim.)\np_ref Ae0 = {scale_text} lb",
             legend=True)
@@ -329,9 +336,9 @@ def fig10_altitude_mach(solutions: Solutions, path: str | os.PathLike[str], *,
     for s in sols.values():
         f = _flight(s)
         paths.append((s, np.asarray(f.mach), _h_rel(s), f))
-    m_max = max(max(float(np.max(p[1])) for p in paths), case.mission.machf)
-    h_lo = min(float(np.min(p[2])) for p in paths)
-    h_hi = max(max(float(np.max(p[2])) for p in paths), case.mission.hf_ft - h0)
+    m_max = max([_peak(p[1]) for p in paths] + [case.mission.machf, case.mission.mach0])
+    h_lo = min([-_peak(-p[2]) for p in paths] + [0.0])
+    h_hi = max([_peak(p[2]) for p in paths] + [case.mission.hf_ft - h0])
     span = max(h_hi - h_lo, 10_000.0)
     M = np.linspace(0.0, 1.05 * m_max, grid[0])
     H = np.linspace(h_lo - 0.08 * span, h_hi + 0.08 * span, grid[1])
@@ -348,7 +355,7 @@ def fig10_altitude_mach(solutions: Solutions, path: str | os.PathLike[str], *,
                                                          np.asarray(p[3].V)) for p in paths])
     e_levels = [v for v in MaxNLocator(nbins=8).tick_values(0.0, float(np.max(E)))
                 if 0.0 < v < float(np.max(E))]
-    q_max, r_max = float(np.max(q_path)), float(np.max(r_path))
+    q_max, r_max = _peak(q_path), _peak(r_path)
     q_levels = _nice_levels(q_max / 20.0, 2.0 * q_max, max_n=6)
     r_levels = _nice_levels(r_max / 50.0, 2.0 * r_max, max_n=6)
     cs_e = ax.contour(MM, HH, E, levels=e_levels, colors="0.55", linewidths=0.7,
