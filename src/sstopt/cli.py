@@ -305,6 +305,16 @@ def _write_solve_outputs(solution, summary: dict, out: Path) -> list[Path]:
 
 
 # ---------------------------------------------------------------------------
+# sweep (implemented in sstopt.studies.sweep)
+# ---------------------------------------------------------------------------
+
+def _add_sweep(subparsers: argparse._SubParsersAction) -> None:
+    from .studies.sweep.cli import add_sweep_parser  # argparse only; the work loads on run
+
+    add_sweep_parser(subparsers)
+
+
+# ---------------------------------------------------------------------------
 # parser and entry point
 # ---------------------------------------------------------------------------
 
@@ -316,6 +326,7 @@ SUBCOMMANDS: list[SubcommandRegistrar] = [
     _add_config,
     _add_table1,
     _add_figures,
+    _add_sweep,
 ]
 """Functions that register one subcommand each, in ``--help`` order."""
 

@@ -1,0 +1,450 @@
+"""What a finished sweep says: global sensitivity, carpet/contour plots, exports.
+
+Everything here reads the stored results only (:class:`~.store.SweepStore`);
+nothing is solved again.
+
+Global sensitivity of an output (W(tf)/W0 by default) over the swept ranges:
+
+* **Sobol' indices** (first-order ``S1`` and total ``ST``, with bootstrap
+  confidence intervals) by SALib's Saltelli estimator.  They need the
+  Saltelli design (``[sampling] method = "saltelli"``): the estimator pairs
+  each base point with the points that differ from it in one coordinate
+  only, a structure a grid, a Latin hypercube or a plain Sobol' sequence
+  does not have.  Every case of the design must be optimal.
+* **Standardized regression coefficients** (SRC, any sampling): the
+  coefficients of the least-squares fit of the standardized output on the
+  standardized parameters (log of the value for ``scale = "log"``), with
+  its R^2.  For R^2 near 1 the response is near-linear over the ranges and
+  SRC_i^2 approximates the first-order Sobol' index.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...io import atomic_write_bytes, atomic_write_text
+from .spec import Parameter, SweepError
+from .store import SUMMARY_COLUMNS, StoredSweep, SweepStore
+
+__all__ = ["NUMERIC_OUTPUTS", "export_sweep", "format_sensitivity", "plot_sweep",
+           "sensitivity"]
+
+#: Result columns that can be analysed or plotted.
+NUMERIC_OUTPUTS = (*SUMMARY_COLUMNS, "solve_s", "wall_s")
+
+
+def _clean(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_clean(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return [_clean(x) for x in v.tolist()]
+    if isinstance(v, np.floating | float):
+        f = float(v)
+        return f if math.isfinite(f) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    return v
+
+
+def _check_output(output: str) -> None:
+    if output not in NUMERIC_OUTPUTS:
+        raise SweepError(f"--output {output!r} is not a numeric result; allowed: "
+                         f"{', '.join(NUMERIC_OUTPUTS)}", key="--output")
+
+
+def _regress_value(p: Parameter, v: Any) -> float:
+    return math.log(float(v)) if p.is_range and p.scale == "log" else float(v)
+
+
+def sensitivity(store: SweepStore, sweep: str | None = None,
+                output: str = "W_ratio") -> dict[str, Any]:
+    """Global sensitivity of ``output`` over a stored sweep's ranges.
+
+    Parameters
+    ----------
+    store : SweepStore
+        The database.
+    sweep : str, optional
+        Name or id of the sweep (needed when the database holds several).
+    output : str
+        A column of :data:`NUMERIC_OUTPUTS`.
+
+    Returns
+    -------
+    dict
+        ``sweep`` (name, id, sampling), ``output``, ``n_cases``, ``n_used``
+        (optimal cases), ``parameters``, ``src`` (``coefficients``, ``R2``,
+        or ``available: false`` and ``reason``), ``sobol`` (``S1``,
+        ``S1_conf``, ``ST``, ``ST_conf``, or ``available: false`` and
+        ``reason``).  JSON-serialisable; NaN becomes None.
+    """
+    _check_output(output)
+    sw = store.sweep(sweep)
+    params = sw.parameters
+    members = store.members(sw.sweep_id)
+    used = [m for m in members if m["status"] == "optimal" and m.get(output) is not None]
+    result: dict[str, Any] = {
+        "sweep": {"name": sw.name, "sweep_id": sw.sweep_id, "sampling": sw.sampling.method,
+                  "n": sw.sampling.n, "seed": sw.sampling.seed},
+        "output": output, "n_cases": len(members), "n_used": len(used),
+        "n_not_optimal": sum(m["status"] not in ("optimal", "pending") for m in members),
+        "n_pending": sum(m["status"] == "pending" for m in members),
+        "parameters": [p.definition() for p in params],
+    }
+    y_all = np.array([m[output] for m in used], float)
+    if used:
+        result["output_range"] = [float(y_all.min()), float(y_all.max())]
+    result["src"] = _src(params, used, output)
+    result["sobol"] = _sobol(sw, params, members, output)
+    return _clean(result)
+
+
+def _src(params: Sequence[Parameter], used: Sequence[Mapping[str, Any]],
+         output: str) -> dict[str, Any]:
+    numeric = [p for p in params
+               if p.is_range or all(isinstance(v, int | float) and not isinstance(v, bool)
+                                    for v in p.values)]
+    skipped = [p.key for p in params if p not in numeric]
+    if not numeric:
+        return {"available": False, "reason": "no numeric swept parameter"}
+    n, d = len(used), len(numeric)
+    if n < d + 2:
+        return {"available": False,
+                "reason": f"{n} optimal cases; a regression on {d} parameters needs at least "
+                          f"{d + 2}"}
+    X = np.array([[_regress_value(p, m["point"][p.key]) for p in numeric] for m in used])
+    y = np.array([m[output] for m in used], float)
+    sx, sy = X.std(axis=0), y.std()
+    if sy == 0:
+        return {"available": False, "reason": f"{output} does not vary over the sweep"}
+    varied = sx > 0
+    Xs = (X[:, varied] - X[:, varied].mean(axis=0)) / sx[varied]
+    ys = (y - y.mean()) / sy
+    beta, *_ = np.linalg.lstsq(Xs, ys, rcond=None)
+    resid = ys - Xs @ beta
+    r2 = 1.0 - float(resid @ resid) / float(ys @ ys)
+    coefs: dict[str, float | None] = {}
+    k = 0
+    for p, v in zip(numeric, varied, strict=True):
+        if v:
+            coefs[p.key] = float(beta[k])
+            k += 1
+        else:
+            coefs[p.key] = None
+    out: dict[str, Any] = {"available": True, "coefficients": coefs, "R2": r2, "n": n,
+                           "note": ("near-linear response: SRC^2 approximates the first-order "
+                                    "index" if r2 >= 0.9 else
+                                    "R2 < 0.9: the response is not linear over the ranges; "
+                                    "read SRC as a trend only")}
+    if skipped:
+        out["skipped"] = skipped
+    return out
+
+
+def _sobol(sw: StoredSweep, params: Sequence[Parameter], members: Sequence[Mapping[str, Any]],
+           output: str) -> dict[str, Any]:
+    method = sw.sampling.method
+    if method != "saltelli":
+        return {"available": False,
+                "reason": f"Sobol' indices need the Saltelli design ([sampling] method = "
+                          f"\"saltelli\"); this sweep's {method} sampling lacks the paired "
+                          f"points of the estimator (see the standardized regression "
+                          f"coefficients instead)"}
+    missing = [m for m in members if m["status"] != "optimal" or m.get(output) is None]
+    if missing:
+        return {"available": False,
+                "reason": f"{len(missing)} of {len(members)} cases of the Saltelli design are "
+                          f"not optimal (or not solved yet); the estimator needs every one"}
+    from SALib.analyze import sobol as salib_sobol
+
+    y = np.array([m[output] for m in members], float)
+    if np.ptp(y) == 0:
+        return {"available": False, "reason": f"{output} does not vary over the sweep"}
+    problem = {"num_vars": len(params), "names": [p.key for p in params],
+               "bounds": [[0.0, 1.0]] * len(params)}
+    res = salib_sobol.analyze(problem, y, calc_second_order=False, num_resamples=200,
+                              seed=sw.sampling.seed, print_to_console=False)
+    keys = [p.key for p in params]
+
+    def named(a: Any) -> dict[str, float]:
+        return dict(zip(keys, (float(v) for v in np.asarray(a)), strict=True))
+
+    return {"available": True, "S1": named(res["S1"]), "S1_conf": named(res["S1_conf"]),
+            "ST": named(res["ST"]), "ST_conf": named(res["ST_conf"]),
+            "N": sw.sampling.n, "conf_level": 0.95}
+
+
+def format_sensitivity(result: Mapping[str, Any]) -> str:
+    """A short text table of :func:`sensitivity`'s result."""
+    sw = result["sweep"]
+    lines = [f"sweep {sw['name']} ({sw['sweep_id'][:8]}, {sw['sampling']} sampling): "
+             f"{result['n_used']} of {result['n_cases']} cases optimal; output {result['output']}"]
+    if result.get("output_range"):
+        lo, hi = result["output_range"]
+        lines.append(f"  {result['output']} from {lo:.6g} to {hi:.6g}")
+    src, sob = result["src"], result["sobol"]
+    keys = [p["key"] for p in result["parameters"]]
+    width = max(len(k) for k in keys)
+    header = f"  {'parameter':<{width}}  {'SRC':>8}"
+    if sob.get("available"):
+        header += f"  {'S1':>8} {'+-':>6}  {'ST':>8} {'+-':>6}"
+    lines.append(header)
+    for k in keys:
+        row = f"  {k:<{width}}  "
+        c = src.get("coefficients", {}).get(k) if src.get("available") else None
+        row += f"{c:8.4f}" if c is not None else f"{'-':>8}"
+        if sob.get("available"):
+            row += (f"  {sob['S1'][k]:8.4f} {sob['S1_conf'][k]:6.3f}"
+                    f"  {sob['ST'][k]:8.4f} {sob['ST_conf'][k]:6.3f}")
+        lines.append(row)
+    if src.get("available"):
+        lines.append(f"  SRC: R2 = {src['R2']:.4f} ({src['note']})")
+    else:
+        lines.append(f"  SRC: not available: {src['reason']}")
+    if not sob.get("available"):
+        lines.append(f"  Sobol': not available: {sob['reason']}")
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------
+# export
+# ---------------------------------------------------------------------------
+
+EXPORT_FORMATS = ("parquet", "csv")
+
+
+def export_format(out: str | os.PathLike[str], fmt: str | None) -> str:
+    """The export format: ``fmt``, or from the suffix of ``out``."""
+    if fmt is None:
+        suffix = Path(out).suffix.lower()
+        fmt = {".parquet": "parquet", ".pq": "parquet", ".csv": "csv"}.get(suffix)
+        if fmt is None:
+            raise SweepError(f"--out {str(out)!r}: cannot tell the format from the suffix; "
+                             f"give --format {'|'.join(EXPORT_FORMATS)}", key="--format")
+    if fmt not in EXPORT_FORMATS:
+        raise SweepError(f"--format {fmt!r}; allowed: {', '.join(EXPORT_FORMATS)}",
+                         key="--format")
+    return fmt
+
+
+def check_out_file(out: str | os.PathLike[str], flag: str = "--out") -> Path:
+    """Refuse an output file path that cannot be written (nothing is created)."""
+    path = Path(out)
+    if path.is_dir():
+        raise SweepError(f"{flag} {str(out)!r} is a directory; give a file name", key=flag)
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise SweepError(f"{flag} {str(out)!r}: directory {str(parent)!r} does not exist",
+                         key=flag)
+    return path
+
+
+def export_sweep(store: SweepStore, out: str | os.PathLike[str], fmt: str | None = None,
+                 sweep: str | None = None, trajectories: bool = False) -> Path:
+    """Write the cases as Parquet or CSV (atomically); returns the path.
+
+    One row per case: ``case_id``, status, the swept keys (one column each),
+    the summary figures, timings, warm-start neighbour, ``inputs_json`` (the
+    full resolved case).  With a sweep (given, or the only one in the
+    database) the rows are that sweep's, with their index ``idx``; otherwise
+    every case in the database.
+
+    Parameters
+    ----------
+    trajectories : bool
+        Include the compact trajectory blobs (Parquet only).
+    """
+    fmt = export_format(out, fmt)
+    path = check_out_file(out)
+    if trajectories and fmt != "parquet":
+        raise SweepError("--trajectories needs --format parquet (CSV cannot hold the blobs)",
+                         key="--trajectories")
+    sweeps = store.sweeps()
+    sid = store.sweep(sweep).sweep_id if (sweep is not None or len(sweeps) == 1) else None
+    df = store.frame(sid, trajectories=trajectories)
+    if fmt == "parquet":
+        buf = io.BytesIO()
+        df.to_parquet(buf, index=False, engine="pyarrow")
+        return atomic_write_bytes(path, buf.getvalue())
+    return atomic_write_text(path, df.to_csv(index=False))
+
+
+# ---------------------------------------------------------------------------
+# plots
+# ---------------------------------------------------------------------------
+
+def _parse_at(at: Sequence[str]) -> dict[str, float]:
+    out = {}
+    for text in at:
+        key, sep, raw = text.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            out[key.strip()] = float(raw)
+        except ValueError:
+            raise SweepError(f"--at {text!r} is not KEY=NUMBER", key="--at") from None
+    return out
+
+
+def plot_sweep(store: SweepStore, x: str, y: str, out: str | os.PathLike[str],
+               z: str = "W_ratio", at: Sequence[str] = (), sweep: str | None = None) -> Path:
+    """Contour and carpet plot of ``z`` over two swept parameters; writes a PNG atomically.
+
+    Left: filled contours of ``z`` over (``x``, ``y``) with the cases
+    marked.  Right: the carpet plot, ``z`` against a "cheater" axis
+    ``x_unit + 0.5 y_unit`` with the lines of constant ``x`` and constant
+    ``y`` (on a grid: its levels; otherwise a 5 x 5 grid interpolated inside
+    the cases' hull).  Other swept parameters are fixed with ``at``
+    (``KEY=VALUE``, grid sampling) or averaged over (grid) or left to vary
+    (scattered samples); the title says which.
+
+    Raises
+    ------
+    SweepError
+        For a key that is not swept, an output that is not numeric, an
+        ``at`` that matches no case, or too few optimal cases.
+    """
+    _check_output(z)
+    sw = store.sweep(sweep)
+    params = {p.key: p for p in sw.parameters}
+    for flag, key in (("--x", x), ("--y", y)):
+        if key not in params:
+            raise SweepError(f"{flag} {key!r} is not a swept parameter of sweep {sw.name!r}; "
+                             f"allowed: {', '.join(params)}", key=flag)
+    if x == y:
+        raise SweepError(f"--y {y!r} is the same as --x", key="--y")
+    for key in (x, y):
+        p = params[key]
+        if not p.is_range and not all(isinstance(v, int | float) for v in p.values):
+            raise SweepError(f"--x/--y {key!r} does not have numeric values", key="--x")
+    fixed = _parse_at(at)
+    grid = sw.sampling.method == "grid"
+    for key in fixed:
+        if key not in params or key in (x, y):
+            others = [k for k in params if k not in (x, y)]
+            raise SweepError(f"--at {key!r} is not one of the other swept parameters; allowed: "
+                             f"{', '.join(others) or '(none)'}", key="--at")
+        if not grid:
+            raise SweepError(f"--at needs grid sampling (this sweep is {sw.sampling.method})",
+                             key="--at")
+    path = check_out_file(out)
+
+    rows = [m for m in store.members(sw.sweep_id)
+            if m["status"] == "optimal" and m.get(z) is not None]
+    for key, want in fixed.items():
+        levels = sorted({float(m["point"][key]) for m in rows})
+        if not levels:
+            break
+        near = min(levels, key=lambda v: abs(v - want))
+        if abs(near - want) > 1e-6 * max(abs(want), abs(near), 1e-300):
+            shown = ", ".join(f"{v:.6g}" for v in levels[:12])
+            raise SweepError(f"--at {key}={want:g} matches no level; levels: {shown}",
+                             key="--at")
+        rows = [m for m in rows if float(m["point"][key]) == near]
+    if len(rows) < 2:
+        raise SweepError(f"sweep {sw.name!r} has {len(rows)} optimal case(s) to plot; "
+                         f"need at least 2", key="--db")
+    others = [k for k in params if k not in (x, y) and k not in fixed]
+    X = np.array([float(m["point"][x]) for m in rows])
+    Y = np.array([float(m["point"][y]) for m in rows])
+    Z = np.array([float(m[z]) for m in rows])
+    note = ", ".join(f"{k} = {fixed[k]:g}" for k in fixed)
+    if grid and others:
+        pts: dict[tuple[float, float], list[float]] = {}
+        for xi, yi, zi in zip(X, Y, Z, strict=True):
+            pts.setdefault((xi, yi), []).append(zi)
+        X = np.array([k[0] for k in pts])
+        Y = np.array([k[1] for k in pts])
+        Z = np.array([np.mean(v) for v in pts.values()])
+        note = ", ".join(filter(None, [note, f"mean over {', '.join(others)}"]))
+    elif others:
+        note = ", ".join(filter(None, [note, f"{', '.join(others)} vary"]))
+    png = _draw(X, Y, Z, params[x], params[y], z, f"{sw.name}: {z}" + (f" ({note})" if note
+                                                                          else ""))
+    return atomic_write_bytes(path, png)
+
+
+def _draw(X: np.ndarray, Y: np.ndarray, Z: np.ndarray, px: Parameter, py: Parameter, z: str,
+          title: str) -> bytes:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.tri import Triangulation
+
+    fig = Figure(figsize=(11, 4.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax, cx = fig.subplots(1, 2)
+    xs, ys = np.unique(X), np.unique(Y)
+    full_grid = xs.size * ys.size == X.size and xs.size >= 2 and ys.size >= 2
+    if full_grid:
+        Zg = np.full((ys.size, xs.size), np.nan)
+        for xi, yi, zi in zip(X, Y, Z, strict=True):
+            Zg[np.searchsorted(ys, yi), np.searchsorted(xs, xi)] = zi
+        cs = ax.contourf(xs, ys, Zg, levels=12, cmap="viridis")
+        cl = ax.contour(xs, ys, Zg, levels=cs.levels[::2], colors="k", linewidths=0.6)
+        ax.clabel(cl, fmt="%.4g", fontsize=7)
+        fig.colorbar(cs, ax=ax, label=z)
+    else:
+        try:
+            tri = Triangulation(X, Y)
+            cs = ax.tricontourf(tri, Z, levels=12, cmap="viridis")
+            cl = ax.tricontour(tri, Z, levels=cs.levels[::2], colors="k", linewidths=0.6)
+            ax.clabel(cl, fmt="%.4g", fontsize=7)
+            fig.colorbar(cs, ax=ax, label=z)
+        except (ValueError, RuntimeError):  # too few or collinear points: markers only
+            sc = ax.scatter(X, Y, c=Z, cmap="viridis")
+            fig.colorbar(sc, ax=ax, label=z)
+    ax.plot(X, Y, "w.", ms=4, mec="k", mew=0.4)
+    ax.set_xlabel(px.key)
+    ax.set_ylabel(py.key)
+    ax.set_title("contours", fontsize=9)
+    for p, setter in ((px, ax.set_xscale), (py, ax.set_yscale)):
+        if p.is_range and p.scale == "log":
+            setter("log")
+
+    # carpet
+    if full_grid:
+        gx, gy, Zc = xs, ys, Zg
+    else:
+        from scipy.interpolate import griddata
+
+        gx = np.linspace(X.min(), X.max(), 5)
+        gy = np.linspace(Y.min(), Y.max(), 5)
+        GX, GY = np.meshgrid(gx, gy)
+        Zc = griddata((X, Y), Z, (GX, GY), method="linear")
+    ux = (gx - gx.min()) / (np.ptp(gx) or 1.0)
+    uy = (gy - gy.min()) / (np.ptp(gy) or 1.0)
+    C = ux[None, :] + 0.5 * uy[:, None]
+    for j, yv in enumerate(gy):      # lines of constant y
+        cx.plot(C[j], Zc[j], "-o", color="tab:blue", ms=3, lw=1)
+        ok = np.flatnonzero(np.isfinite(Zc[j]))
+        if ok.size:
+            k = ok[-1]
+            cx.annotate(f"{py.key.rsplit('.', 1)[-1]} = {yv:.4g}", (C[j, k], Zc[j, k]),
+                        textcoords="offset points", xytext=(4, 0), fontsize=7,
+                        color="tab:blue", va="center")
+    for i, xv in enumerate(gx):      # lines of constant x
+        cx.plot(C[:, i], Zc[:, i], "-", color="tab:red", lw=1)
+        ok = np.flatnonzero(np.isfinite(Zc[:, i]))
+        if ok.size:
+            k = ok[0]
+            cx.annotate(f"{px.key.rsplit('.', 1)[-1]} = {xv:.4g}", (C[k, i], Zc[k, i]),
+                        textcoords="offset points", xytext=(0, -10), fontsize=7,
+                        color="tab:red", ha="center")
+    cx.set_xticks([])
+    cx.set_xlabel(f"carpet: lines of constant {px.key} (red) and {py.key} (blue)")
+    cx.set_ylabel(z)
+    cx.set_title("carpet" + ("" if full_grid else " (interpolated)"), fontsize=9)
+    cx.margins(x=0.15, y=0.08)
+    fig.suptitle(title, fontsize=10)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()

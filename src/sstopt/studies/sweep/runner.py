@@ -1,0 +1,447 @@
+"""Run a sweep on Dask: warm starts from the nearest finished neighbour, results to SQLite.
+
+The driver (this process) owns the database and the order of work; the
+workers (a :class:`distributed.LocalCluster` of single-threaded processes, or
+any existing cluster given by its scheduler address) solve one case per task
+with :func:`solve_case`.  Tasks are submitted a few at a time (two per worker
+thread): whenever one finishes, its result is written (one transaction) and
+the next case is chosen as the pending case nearest, in the normalised
+parameter space, to a case already solved to optimality; that neighbour's
+stored trajectory (a compact float32 guess, never a pickled ``Solution``)
+and its mesh history start the solve.  The first cases, with no neighbour
+yet, are spread out (the one nearest the centre of the ranges first, then
+each as far as possible from those in flight) and solved cold.
+
+Rerunning a sweep resumes it: cases already finished are read back from the
+database (also as warm-start neighbours) and not solved again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import os
+import sys
+import time
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...problem.ocp import InitialGuess
+from .spec import SweepError, SweepSpec
+from .store import SweepStore, decode_trajectory, encode_trajectory, worker_label
+
+__all__ = ["CompactGuess", "SweepRun", "run_sweep", "solve_case"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class CompactGuess(InitialGuess):
+    """An :class:`~sstopt.problem.ocp.InitialGuess` with the neighbour's mesh history.
+
+    ``meshes`` (intervals of each mesh level of the neighbour's solve) lets
+    the direct solver start on the neighbour's last-but-one mesh, as it does
+    for a ``Solution`` guess.
+    """
+
+    meshes: tuple[int, ...] | None = None
+
+
+def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes | None = None,
+               meshes: list[int] | None = None) -> dict[str, Any]:
+    """Solve one case on a worker; returns a small, picklable dict.
+
+    Parameters
+    ----------
+    inputs : mapping
+        The resolved case as dotted keys (:func:`~sstopt.config.loader.case_to_dict` flat).
+    method : str
+        Solver method.
+    guess : bytes, optional
+        A neighbour's trajectory (:func:`~.store.encode_trajectory`) for a warm start.
+    meshes : list of int, optional
+        The neighbour's mesh history.
+
+    Returns
+    -------
+    dict
+        ``status``, ``message``, ``summary`` (the JSON figures), ``trajectory``
+        (compact blob), ``meshes``, ``solve_s``, ``wall_s``, ``worker``,
+        ``worker_rss_mb``.  Exceptions are returned as ``status = "error"``.
+    """
+    from ... import __version__
+    from ...config.loader import case_from_dict
+    from ...solvers.driver import solve
+
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {"worker": worker_label(), "sstopt_version": __version__}
+    try:
+        case = case_from_dict(dict(inputs))
+        g = None
+        if guess is not None:
+            t, x, u = decode_trajectory(guess)
+            g = CompactGuess(t=t, x=x, u=u, meshes=tuple(meshes) if meshes else None)
+        sol = solve(case, method=method, guess=g)
+        try:
+            summary = sol.summary()
+        except Exception as exc:  # noqa: BLE001 - a failed solve may not evaluate
+            summary = {"status": sol.status, "message": sol.message,
+                       "summary_error": f"{type(exc).__name__}: {exc}"}
+        out.update(status=sol.status, message=sol.message, summary=summary,
+                   trajectory=encode_trajectory(sol.t, sol.x, sol.u),
+                   meshes=list(sol.info.get("meshes") or []) or None,
+                   solve_s=float(sol.timings.get("total", math.nan)))
+    except Exception as exc:  # noqa: BLE001 - reported as the case's result
+        out.update(status="error", message=f"{type(exc).__name__}: {exc}", summary=None)
+    out["wall_s"] = time.perf_counter() - t0
+    out["worker_rss_mb"] = _rss_mb()
+    return out
+
+
+def _rss_mb() -> float | None:
+    try:
+        import psutil
+    except ImportError:  # pragma: no cover
+        return None
+    return psutil.Process().memory_info().rss / 1e6
+
+
+# ---------------------------------------------------------------------------
+# order of work
+# ---------------------------------------------------------------------------
+
+class _Planner:
+    """Chooses the next case and its warm-start neighbour.
+
+    Keeps, for every pending case, the distance to its nearest finished
+    optimal case (updated in O(pending) per finished case).
+    """
+
+    def __init__(self, unit: np.ndarray):
+        self.unit = unit
+        m = unit.shape[0]
+        self.remaining = np.ones(m, bool)
+        self.best_d = np.full(m, np.inf)
+        self.best_nb = np.full(m, -1)
+        self.neighbours: list[tuple[str, bytes, list[int] | None]] = []
+
+    def add_finished(self, point: np.ndarray, case_id: str, blob: bytes,
+                     meshes: list[int] | None) -> None:
+        k = len(self.neighbours)
+        self.neighbours.append((case_id, blob, meshes))
+        if self.unit.shape[0]:
+            d = np.sqrt(((self.unit - point) ** 2).sum(axis=1))
+            closer = d < self.best_d
+            self.best_d[closer] = d[closer]
+            self.best_nb[closer] = k
+
+    def has_warm(self) -> bool:
+        """True if some pending case has a finished neighbour."""
+        return bool(np.any(np.isfinite(self.best_d[self.remaining])))
+
+    def next(self, inflight: list[int]) -> tuple[int, tuple[str, bytes, list[int] | None] | None]:
+        """Index of the next case and its neighbour (None: solve cold)."""
+        idx = np.flatnonzero(self.remaining)
+        if idx.size == 0:
+            raise StopIteration
+        warm = idx[np.isfinite(self.best_d[idx])]
+        if warm.size:
+            i = int(warm[np.argmin(self.best_d[warm])])
+            nb = self.neighbours[int(self.best_nb[i])]
+        else:  # nothing solved yet: spread the cold starts
+            pts = self.unit[idx]
+            if inflight:
+                busy = self.unit[inflight]
+                d = np.sqrt(((pts[:, None, :] - busy[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+                i = int(idx[np.argmax(d)])
+            else:
+                i = int(idx[np.argmin(((pts - 0.5) ** 2).sum(axis=1))])
+            nb = None
+        self.remaining[i] = False
+        return i, nb
+
+
+# ---------------------------------------------------------------------------
+# the run
+# ---------------------------------------------------------------------------
+
+@dataclass
+class SweepRun:
+    """What :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    sweep_id, name, db : str
+        The sweep and its database.
+    mode : str
+        "new", "resume" or "append".
+    n_cases : int
+        Distinct cases of the sweep.
+    n_solved : int
+        Cases solved by this run.
+    n_previously_finished : int
+        Cases found finished in the database (not recomputed).
+    counts : dict
+        Cases per status after the run.
+    wall_s : float
+        Wall time of the run, cluster start included.
+    solve_wall_s : float
+        Wall time from the first submission to the last result.
+    workers : int
+        Worker threads of the cluster.
+    warm_started : int
+        Cases of this run started from a neighbour.
+    worker_rss_mb : dict
+        Peak resident memory reported by each worker, MB.
+    """
+
+    sweep_id: str
+    name: str
+    db: str
+    mode: str
+    n_cases: int
+    n_solved: int = 0
+    n_previously_finished: int = 0
+    counts: dict[str, int] = field(default_factory=dict)
+    wall_s: float = 0.0
+    solve_wall_s: float = 0.0
+    workers: int = 0
+    warm_started: int = 0
+    worker_rss_mb: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def cases_per_s(self) -> float:
+        """Cases solved by this run per second of :attr:`solve_wall_s`."""
+        return self.n_solved / self.solve_wall_s if self.solve_wall_s > 0 else 0.0
+
+    @property
+    def all_optimal(self) -> bool:
+        """True when every case of the sweep is optimal."""
+        return self.counts.get("optimal", 0) == self.n_cases
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-serialisable summary."""
+        return {"sweep_id": self.sweep_id, "name": self.name, "db": self.db, "mode": self.mode,
+                "n_cases": self.n_cases, "n_solved": self.n_solved,
+                "n_previously_finished": self.n_previously_finished, "counts": self.counts,
+                "wall_s": self.wall_s, "solve_wall_s": self.solve_wall_s,
+                "cases_per_s": self.cases_per_s, "workers": self.workers,
+                "warm_started": self.warm_started, "worker_rss_mb": self.worker_rss_mb}
+
+
+def check_db_target(db: str | os.PathLike[str], spec: SweepSpec, append: bool) -> str:
+    """Check, without writing anything, that ``spec`` may run into ``db``; returns the mode.
+
+    Raises
+    ------
+    SweepError
+        Unusable path, not a sweep database, or a different sweep (without ``append``).
+    """
+    path = Path(db)
+    if path.exists() and not path.is_file():
+        raise SweepError(f"--db {str(db)!r} exists and is not a file", key="--db")
+    if not path.exists():
+        parent = path.parent if str(path.parent) else Path(".")
+        if not parent.is_dir():
+            raise SweepError(f"--db {str(db)!r}: directory {str(parent)!r} does not exist",
+                             key="--db")
+        if not os.access(parent, os.W_OK):
+            raise SweepError(f"--db {str(db)!r}: directory {str(parent)!r} is not writable",
+                             key="--db")
+        return "new"
+    if path.stat().st_size == 0:
+        return "new"
+    with SweepStore(path, readonly=True) as store:
+        return store.check_compatible(spec, append)
+
+
+@contextlib.contextmanager
+def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
+    """A dask client: on ``scheduler`` if given, else on a new LocalCluster."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as exc:
+            raise SweepError(f"--scheduler {scheduler!r}: cannot connect ({exc})",
+                             key="--scheduler") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers if workers else max(1, os.cpu_count() or 1)
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    try:
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+def run_sweep(spec: SweepSpec, db: str | os.PathLike[str], *, workers: int | None = None,
+              scheduler: str | None = None, append: bool = False, progress: bool = True,
+              client: Any = None, worker_timeout_s: float = 120.0) -> SweepRun:
+    """Run (or resume) ``spec`` on Dask and record every case in the database ``db``.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        A validated sweep (:func:`~.spec.load_sweep`).
+    db : path
+        The SQLite database (created if missing).
+    workers : int, optional
+        Worker processes of the local cluster (default: the number of CPUs).
+    scheduler : str, optional
+        Address (``tcp://HOST:PORT``) of an existing Dask scheduler to use instead.
+    append : bool
+        Allow adding this sweep to a database that holds a different one.
+    progress : bool
+        Show a progress bar (rate, time remaining) on stderr.
+    client : distributed.Client, optional
+        Use this client (neither ``workers`` nor ``scheduler`` then).
+    worker_timeout_s : float
+        How long to wait for a worker to join an external scheduler.
+
+    Returns
+    -------
+    SweepRun
+
+    Raises
+    ------
+    SweepError
+        Before anything is written: unusable ``db``, different sweep in it,
+        unreachable scheduler.
+    """
+    t_start = time.perf_counter()
+    mode = check_db_target(db, spec, append)
+    if client is not None:
+        ctx: contextlib.AbstractContextManager[Any] = contextlib.nullcontext(client)
+    else:
+        ctx = _client(workers, scheduler)
+    with ctx as cl:
+        if scheduler or client is not None:
+            try:
+                cl.wait_for_workers(1, timeout=worker_timeout_s)
+            except (TimeoutError, OSError):
+                raise SweepError(f"--scheduler {scheduler!r}: no worker joined within "
+                                 f"{worker_timeout_s:g} s", key="--scheduler") from None
+        store = SweepStore(db, readonly=False)
+        try:
+            store.lock()
+            mode = store.check_compatible(spec, append)
+            store.register(spec)
+            return _drive(spec, store, cl, mode, progress, t_start)
+        finally:
+            store.close()
+
+
+def _nthreads(client: Any) -> int:
+    try:
+        return max(1, sum(client.nthreads().values()))
+    except Exception:  # noqa: BLE001
+        return 1
+
+
+def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress: bool,
+           t_start: float) -> SweepRun:
+    from distributed import as_completed
+
+    sid = spec.sweep_id
+    todo = store.todo(sid)
+    finished = store.warm_starts(sid)
+    counts0 = store.counts(sid)
+    n_cases = sum(counts0.values())
+    run = SweepRun(sweep_id=sid, name=spec.name, db=str(store.path), mode=mode,
+                   n_cases=n_cases, n_previously_finished=n_cases - len(todo),
+                   workers=_nthreads(client))
+    planner = _Planner(spec.unit_points([p for _c, _i, p in todo]))
+    for cid, point, blob, meshes in finished:
+        planner.add_finished(spec.unit_points([point])[0], cid, blob, meshes)
+    bar = _progress(progress, total=n_cases, initial=run.n_previously_finished, desc=spec.name)
+    ok = counts0.get("optimal", 0)
+    bad = run.n_previously_finished - ok
+    ac = as_completed()
+    inflight: dict[Any, tuple[int, str | None]] = {}
+    t_first = time.perf_counter()
+    n_sub = 0
+
+    def fill() -> None:
+        nonlocal n_sub
+        threads = _nthreads(client)
+        while len(inflight) < 2 * threads:
+            # cold starts (no neighbour yet) one per worker thread; queue only warm ones
+            cold = sum(nb is None for _, nb in inflight.values())
+            if cold >= threads and not planner.has_warm():
+                return
+            try:
+                i, nb = planner.next([j for j, _ in inflight.values()])
+            except StopIteration:
+                return
+            cid, inputs, _point = todo[i]
+            blob, meshes, nb_id = (None, None, None) if nb is None else (nb[1], nb[2], nb[0])
+            n_sub += 1
+            fut = client.submit(solve_case, inputs, spec.method, blob, meshes, pure=False,
+                                key=f"sstopt-sweep-{cid[:16]}-{n_sub}")
+            inflight[fut] = (i, nb_id)
+            ac.add(fut)
+
+    try:
+        fill()
+        for fut in ac:
+            i, nb_id = inflight.pop(fut)
+            cid = todo[i][0]
+            try:
+                res = fut.result()
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: retried next run
+                res = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+            fut.release()
+            res["warm_from"] = nb_id
+            store.record(cid, res)
+            run.n_solved += 1
+            run.warm_started += nb_id is not None
+            if res.get("worker") and res.get("worker_rss_mb") is not None:
+                w = res["worker"]
+                run.worker_rss_mb[w] = max(run.worker_rss_mb.get(w, 0.0), res["worker_rss_mb"])
+            if res["status"] == "optimal" and res.get("trajectory"):
+                planner.add_finished(planner.unit[i], cid, res["trajectory"], res.get("meshes"))
+                ok += 1
+            else:
+                bad += 1
+            if bar is not None:
+                bar.set_postfix_str(f"optimal {ok}, other {bad}", refresh=False)
+                bar.update(1)
+            fill()
+    except BaseException:
+        for fut in list(inflight):
+            fut.cancel()
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    t_end = time.perf_counter()
+    run.solve_wall_s = t_end - t_first if run.n_solved else 0.0
+    run.counts = store.counts(sid)
+    run.wall_s = t_end - t_start
+    return run
+
+
+def _progress(enabled: bool, *, total: int, initial: int, desc: str):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is a dependency of the sweep extra
+        return None
+    return tqdm(total=total, initial=initial, desc=desc, unit="case", file=sys.stderr,
+                smoothing=0.1, mininterval=0.5, dynamic_ncols=True)
