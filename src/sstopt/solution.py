@@ -208,7 +208,7 @@ class Solution:
         W0 = case.vehicle.W0_lb
         Wf = float(self.x[3, -1])
         Q = float(self.x[4, -1])
-        return {
+        return _jsonable({
             "status": self.status,
             "message": self.message,
             "method": self.method,
@@ -223,10 +223,10 @@ class Solution:
             "peak_thrust_lb": float(np.max(fl.T)),
             "final": {"h_ft": float(self.x[1, -1]), "mach": float(fl.mach[-1]),
                       "gamma_deg": math.degrees(float(self.x[2, -1]))},
-            "checks": _jsonable(self.checks),
+            "checks": {"resim_max_rel_error": math.nan, **self.checks},
             "solve_s": float(self.timings.get("total", 0.0)),
             "iterations": int(self.iterations),
-        }
+        })
 
     def _require_case(self):
         case = self.case

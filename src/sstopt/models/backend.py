@@ -30,10 +30,22 @@ def _sign(x: float) -> float:
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
+def _sqrt(x: float) -> float:
+    return math.sqrt(x) if x >= 0.0 else math.nan
+
+
+def _exp(x: float) -> float:
+    try:
+        return math.exp(x)
+    except OverflowError:
+        return math.inf
+
+
 #: Plain-float versions of the functions the models use: evaluating the model
 #: at one point (re-simulation, shooting) is several times faster with them
-#: than with numpy's array machinery on 0-d values.
-scalar = SimpleNamespace(exp=math.exp, sin=math.sin, cos=math.cos, sqrt=math.sqrt,
+#: than with numpy's array machinery on 0-d values.  Like numpy they return NaN
+#: (square root of a negative) or inf (overflow) instead of raising.
+scalar = SimpleNamespace(exp=_exp, sin=math.sin, cos=math.cos, sqrt=_sqrt,
                          fmax=max, fmin=min, fabs=math.fabs, sign=_sign)
 
 

@@ -53,6 +53,8 @@ class DirectOptions:
         Doublings of the mesh after the first.
     min_intervals : int
         No answer is accepted on a mesh coarser than this.
+    max_intervals : int
+        Meshes are not refined beyond this many intervals.
     nlp_tol : float
         IPOPT tolerance.
     max_iter : int
@@ -76,6 +78,7 @@ class DirectOptions:
     mesh_tol: float = 1e-6
     max_refinements: int = 5
     min_intervals: int = 16
+    max_intervals: int = 256
     nlp_tol: float = 1e-9
     max_iter: int = 1000
     resim_tol: float = 1e-4
@@ -199,7 +202,8 @@ class DirectCollocation:
         meshes = (guess.info.get("meshes") if isinstance(guess, Solution)
                   else getattr(guess, "meshes", None))
         n = meshes[-2] if meshes and len(meshes) > 1 else o.screen_intervals[0]
-        lv, cap = self._solve_level(problem, g, RadauMesh.uniform(n, o.degree), None, log, "warm")
+        cap = min(problem.tf_upper, o.coarse_tf_cap * max(problem.tf_guess, float(g.t[-1])))
+        lv, cap = self._solve_level(problem, g, RadauMesh.uniform(n, o.degree), cap, log, "warm")
         if not lv.res.success:
             return self._failed(problem, lv)
         return self._refine(problem, [lv], cap, log)
@@ -240,6 +244,8 @@ class DirectCollocation:
                 sol, problems = self._verify(problem, levels)
                 if not problems or not any("re-simulat" in p for p in problems):
                     break
+            if 2 * lv.tr.mesh.intervals > o.max_intervals:
+                break
             g = _guess_from(lv.tr, lv.res)
             nxt, cap = self._solve_level(problem, g, lv.tr.mesh.refined(), cap, log, "refine")
             if not nxt.res.success:
@@ -274,7 +280,7 @@ class DirectCollocation:
         problems = []
         if not change < o.mesh_tol:
             problems.append(f"the mesh did not converge (last change {change:.2e}, tolerance "
-                            f"{o.mesh_tol:.0e}); raise solver.max_mesh_iterations")
+                            f"{o.mesh_tol:.0e}, {last.tr.mesh.intervals} intervals)")
         if not checks["resim_max_rel_error"] <= o.resim_tol:
             problems.append(f"re-simulating the control with solve_ivp misses the final state "
                             f"by {checks['resim_max_rel_error']:.2e} (relative, tolerance "
