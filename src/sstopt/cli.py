@@ -308,6 +308,39 @@ def _write_solve_outputs(solution, summary: dict, out: Path) -> list[Path]:
 # sweep (implemented in sstopt.studies.sweep)
 # ---------------------------------------------------------------------------
 
+def _add_reproduce(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "reproduce", help="run the seed's whole study (Tables 1-4, sensitivities, Figures 2-13)",
+        description="Run the seed's study end to end: the configuration matrix in both heat "
+                    "cases, sensitivities, trajectory averages, adjoint sensitivities checked "
+                    "by finite differences, the carpet grid and the payload / heat-load trade; "
+                    "write results.json, the figures, report.md and report.html into DIR.")
+    add_out_argument(p, default="out", help="output directory (default: out)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="solve in N parallel processes (results do not depend on N)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(run=_run_reproduce)
+
+
+def _run_reproduce(args: argparse.Namespace) -> int:
+    if args.jobs < 1:
+        raise UsageError(f"--jobs must be at least 1 (got {args.jobs})")
+    _check_out_target(args.out)
+    out = prepare_out_dir(args.out)
+    from .studies.reproduce import reproduce
+
+    results = reproduce(out, jobs=args.jobs, progress=not args.quiet)
+    statuses = [row["status"] for heat in results["table2"].values() for row in heat.values()]
+    bad = [s for s in statuses if s != "optimal"]
+    print(f"sstopt reproduce: wrote {out}/results.json, report.md, report.html and "
+          f"{len(results.get('figures', []))} figures in {results['timing_s']['total']:.1f} s")
+    if bad:
+        print(f"sstopt: {len(bad)} of the {len(statuses)} Table 2 solves did not reach an "
+              f"optimum (see report.md)", file=sys.stderr)
+        return EXIT_NOT_OPTIMAL
+    return EXIT_OK
+
+
 def _add_sweep(subparsers: argparse._SubParsersAction) -> None:
     from .studies.sweep.cli import add_sweep_parser  # argparse only; the work loads on run
 
@@ -326,6 +359,7 @@ SUBCOMMANDS: list[SubcommandRegistrar] = [
     _add_config,
     _add_table1,
     _add_figures,
+    _add_reproduce,
     _add_sweep,
 ]
 """Functions that register one subcommand each, in ``--help`` order."""

@@ -66,7 +66,8 @@ class Solution:
     parameter_sensitivity : dict
         ``dJ*/dp`` for each problem parameter (from the NLP multipliers).
     constraint_multipliers : dict
-        Multipliers of the terminal constraints, keyed by state name.
+        ``dJ*/d(target)`` of each terminal constraint (equality or bound on
+        ``x_i(tf)``), keyed by state name, physical units.
     info : dict
         Solver-specific extras (mesh, stage log, ...).
     """

@@ -132,8 +132,13 @@ class DirectCollocation:
 
     # ------------------------------------------------------------------
     def solve(self, problem: OptimalControlProblem,
-              guess: InitialGuess | Solution | None = None) -> Solution:
-        """Solve ``problem``; from ``guess`` (warm start) or from its generic guesses (cold)."""
+              guess: InitialGuess | Solution | None = None, *,
+              cold_fallback: bool = True) -> Solution:
+        """Solve ``problem``; from ``guess`` (warm start) or from its generic guesses (cold).
+
+        With ``cold_fallback`` (default) a warm start that fails is followed by
+        a cold start; continuation walks turn it off to halve their step instead.
+        """
         t_start = time.perf_counter()
         log: list[dict[str, Any]] = []
         results: list[Solution] = []
@@ -141,7 +146,7 @@ class DirectCollocation:
         if guess is not None:
             sol = self._warm(problem, guess, log)
             results.append(sol)
-        if sol is None or not sol.success:
+        if sol is None or (not sol.success and cold_fallback):
             sol = self._cold(problem, log, results)
         best = min(results, key=_rank) if not sol.success and results else sol
         best.info["log"] = log
@@ -393,7 +398,8 @@ def _solution(tr: Transcription, res: NLPResult, method: str) -> Solution:
     lam = tr.costates(res)[:, keep]
     sens = dict(zip(pr.parameter_names, (float(v) for v in -res.lam_p), strict=True))
     xs = np.asarray(pr.x_scale, float)
-    mult = {pr.state_names[i]: float(res.lam_w[tr.idx_x[i, -1]] / xs[i])
+    # dJ*/d(target) of each terminal constraint: minus the bound multiplier (CasADi's sign).
+    mult = {pr.state_names[i]: float(-res.lam_w[tr.idx_x[i, -1]] / xs[i])
             for i in (*pr.final_equalities, *pr.final_upper)}
     sol = Solution(problem=pr, method=method, status=NOT_CONVERGED, message="", t=t,
                    x=x[:, keep], u=uu, control=control, objective=res.objective, costates=lam,

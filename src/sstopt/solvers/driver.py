@@ -13,7 +13,8 @@ METHODS = ("direct", "indirect", "auto")
 
 
 def solve(case: Case | OptimalControlProblem, method: str = "direct",
-          guess: Solution | InitialGuess | None = None) -> Solution:
+          guess: Solution | InitialGuess | None = None, *, cold_fallback: bool = True
+          ) -> Solution:
     """Solve the minimum-fuel ascent of ``case`` (or any OCP) and return a :class:`Solution`.
 
     Parameters
@@ -28,16 +29,18 @@ def solve(case: Case | OptimalControlProblem, method: str = "direct",
         answer stands and its message says so.
     guess : Solution or InitialGuess, optional
         A neighbouring solution for a warm start.
+    cold_fallback : bool
+        Whether a failed warm start is followed by a cold start (direct solver).
     """
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     problem = ascent_problem(case) if isinstance(case, Case) else case
     options = (DirectOptions.from_case(case) if isinstance(case, Case) else DirectOptions())
     if method == "direct":
-        return DirectCollocation(options).solve(problem, guess)
+        return DirectCollocation(options).solve(problem, guess, cold_fallback=cold_fallback)
     from . import indirect  # noqa: PLC0415  (optional until the indirect solver lands)
 
     if method == "indirect":
         return indirect.solve_indirect(problem, guess)
-    direct = DirectCollocation(options).solve(problem, guess)
+    direct = DirectCollocation(options).solve(problem, guess, cold_fallback=cold_fallback)
     return indirect.polish(problem, direct)

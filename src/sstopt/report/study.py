@@ -1,0 +1,360 @@
+"""Figures and the report of ``sstopt reproduce`` (reads solutions and the results dict only).
+
+The report is a list of blocks (headings, paragraphs, tables, figures)
+rendered twice: ``report.md`` and a self-contained ``report.html`` with the
+figures embedded.  Every table stands beside the seed's printed values and
+the difference.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from ..io import atomic_write_text  # noqa: E402
+from ..seed import seed_results  # noqa: E402
+from ..solution import Solution  # noqa: E402
+from .figures import model_figures, save_figure  # noqa: E402
+
+CFG_LABELS = {"baseline": "Baseline", "high_LD": "High L/D", "high_TW": "High T/W",
+              "low_SFC": "Low SFC"}
+HEAT_LABELS = {"unconstrained": "unconstrained heat load",
+               "constrained": "heat load <= 2.48e5 BTU/ft^2"}
+
+
+# ---------------------------------------------------------------------------
+# Figures
+# ---------------------------------------------------------------------------
+def fig12_carpet(carpet: Mapping[str, Sequence[Mapping]], path: str | Path) -> Path:
+    """Carpet plot: W(tf)/W0 over SFC0 and (T/W)0 (L/D)0, both heat cases (seed Fig. 12).
+
+    Lines of constant SFC0 (C3 levels) and of constant C_D0 across them;
+    only optimal grid points are drawn.
+    """
+    fig, ax = plt.subplots(figsize=(7.0, 5.2))
+    styles = {"unconstrained": "-", "constrained": "--"}
+    for heat, rows in carpet.items():
+        ok = [r for r in rows if r["status"] == "optimal"]
+        for key, other in (("C3_factor", "TWxLD0"), ("CD0", "TWxLD0")):
+            for level in sorted({r[key] for r in ok}):
+                line = sorted((r for r in ok if r[key] == level), key=lambda r: r[other])
+                if len(line) < 2:
+                    continue
+                xs = [r["TWxLD0"] for r in line]
+                ys = [r["W_ratio"] for r in line]
+                color = "C0" if heat == "unconstrained" else "C3"
+                ax.plot(xs, ys, styles[heat], color=color, lw=1.0, alpha=0.9)
+                if key == "C3_factor" and heat == "unconstrained":
+                    ax.annotate(f"SFC0 {line[-1]['SFC0']:.3f}", (xs[-1], ys[-1]), fontsize=7,
+                                xytext=(4, 0), textcoords="offset points")
+        ax.plot([r["TWxLD0"] for r in ok], [r["W_ratio"] for r in ok], "o", ms=3,
+                color="C0" if heat == "unconstrained" else "C3",
+                label=HEAT_LABELS.get(heat, heat))
+    ax.set_xlabel("(T/W)0 x (L/D)0 (non-dimensional)")
+    ax.set_ylabel("W(tf)/W0")
+    ax.set_title("Fig. 12  Mission performance over SFC0 and (T/W)0(L/D)0\n"
+                 "solid: unconstrained heating, dashed: heat-constrained", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return save_figure(fig, path)
+
+
+def fig13_heat_trade(points: Sequence[Mapping], path: str | Path) -> Path:
+    """Payload-heat-load trade: W(tf)/W0 against the heat-load limit (beyond the seed)."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    ok = [p for p in points if p["status"] == "optimal"]
+    bad = [p for p in points if p["status"] != "optimal"]
+    ax.plot([p["heat_load_BTU_ft2"] for p in ok], [p["W_ratio"] for p in ok], "o-", ms=4,
+            label="optimal")
+    for p in bad:
+        if p["heat_load_limit_BTU_ft2"]:
+            ax.axvline(p["heat_load_limit_BTU_ft2"], color="0.6", ls=":", lw=1)
+    if bad:
+        ax.plot([], [], ":", color="0.6", label="limit not met (solver did not converge)")
+    ax.set_xlabel("total heat load Q(tf) (BTU/ft^2)")
+    ax.set_ylabel("W(tf)/W0")
+    ax.set_title("Fig. 13  Payload against heat-load limit (baseline)", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return save_figure(fig, path)
+
+
+def write_figures(out: Path, solutions: Mapping[str, Mapping[str, Solution]],
+                  base: Mapping[str, Solution], results: Mapping[str, Any],
+                  indirect: Mapping[str, Solution]) -> list[Path]:
+    """Figures 2-13 of the study into ``out``; returns the paths written."""
+    from .trajectory import trajectory_figures
+
+    cases = {CFG_LABELS[cfg]: sol.case for cfg, sol in solutions["unconstrained"].items()}
+    paths = list(model_figures(cases, out).values())
+    overlay = {HEAT_LABELS[h]: base[h] for h in base}
+    paths += trajectory_figures(overlay, out)
+    try:
+        from .adjoints import fig06_adjoints
+    except ImportError:
+        fig06_adjoints = None
+    if fig06_adjoints is not None:
+        src = {HEAT_LABELS[h]: (indirect.get(h) or base[h]) for h in base}
+        paths.append(_call_fig06(fig06_adjoints, src, out / "fig06_adjoints.png"))
+    paths.append(fig12_carpet(results["carpet"], out / "fig12_carpet.png"))
+    paths.append(fig13_heat_trade(results["heat_trade"], out / "fig13_heat_trade.png"))
+    return sorted(paths, key=lambda p: p.name)
+
+
+def _call_fig06(fn, sols: Mapping[str, Solution], path: Path) -> Path:
+    try:
+        return fn(sols, path)
+    except (TypeError, AttributeError, KeyError):
+        return fn(next(iter(sols.values())), path)
+
+
+# ---------------------------------------------------------------------------
+# Report blocks
+# ---------------------------------------------------------------------------
+@dataclass
+class Block:
+    """One element of the report: kind is "h", "p", "table" or "figure"."""
+
+    kind: str
+    content: Any
+    level: int = 2
+
+
+def _fmt(v: Any, digits: int = 4) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, str):
+        return v
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return "-"
+        if v != 0 and (abs(v) >= 1e5 or abs(v) < 1e-3):
+            return f"{v:.{digits - 1}e}"
+        return f"{v:.{digits}g}" if abs(v) >= 1 else f"{v:.{digits}f}"
+    return str(v)
+
+
+def _diff(v: float | None, seed: float | None) -> str:
+    if v is None or seed in (None, 0) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        return "-"
+    return f"{100.0 * (v - seed) / seed:+.1f} %"
+
+
+def _compare_rows(ours: Mapping, seed: Mapping, keys: Sequence[tuple[str, str]],
+                  row_labels: Mapping[str, str]) -> list[list[str]]:
+    rows = []
+    for cfg, label in row_labels.items():
+        row = [label]
+        for key, seed_key in keys:
+            v = ours.get(cfg, {}).get(key)
+            s = seed.get(cfg, {}).get(seed_key) if seed else None
+            row += [_fmt(v), _fmt(s), _diff(v, s)]
+        rows.append(row)
+    return rows
+
+
+def report_blocks(results: Mapping[str, Any]) -> list[Block]:
+    """The report's content, from the results dict."""
+    seed = seed_results()
+    b: list[Block] = [Block("h", "sstopt: the SSTO sizing study reproduced", 1)]
+    b.append(Block("p", "Minimum-fuel ascent of a generic air-breathing hypersonic lifting body "
+                        "from Mach 2.5 to Mach 25 at 200,000 ft (the seed report), solved by "
+                        "direct Radau collocation with IPOPT; every optimum re-simulated with "
+                        "scipy solve_ivp.  Each table gives our value, the seed's printed value "
+                        "and the difference relative to the seed."))
+    # Table 1
+    b.append(Block("h", "Table 1: efficiency at the initial condition"))
+    t1 = results["table1"]
+    s1 = seed["table1_efficiency_at_initial_condition"]
+    b.append(Block("table", (["Model", "(L/D)0", "seed", "diff", "(T/W)0", "seed", "diff",
+                              "SFC0 (lb/hr/lb)", "seed", "diff"],
+                             _compare_rows(t1, s1, [("LD0", "LD0"), ("TW0", "TW0"),
+                                                    ("SFC0", "SFC0")], CFG_LABELS))))
+    b.append(Block("p", "(T/W)0 is the one known residual of the reconstruction: 0.490 here, "
+                        "0.472 in the seed (3.7 % lower; it would match at h0 = 1000 ft or "
+                        "C4 = 0.2245)."))
+    # Table 2
+    s2 = seed["table2_final_values"]
+    for heat in ("unconstrained", "constrained"):
+        b.append(Block("h", f"Table 2: final values, {HEAT_LABELS[heat]}"))
+        ours = results["table2"][heat]
+        seed_rows = {cfg: {"tf_s": r["tf"], "range_ft": r["range"],
+                           "heat_load_BTU_ft2": r["Qf"], "W_ratio": r["W_ratio"]}
+                     for cfg, r in s2[heat].items()}
+        rows = _compare_rows(ours, seed_rows, [("W_ratio", "W_ratio"), ("tf_s", "tf_s"),
+                                               ("range_ft", "range_ft"),
+                                               ("heat_load_BTU_ft2", "heat_load_BTU_ft2")],
+                             CFG_LABELS)
+        for row, cfg in zip(rows, CFG_LABELS, strict=True):
+            row.append(ours[cfg]["status"])
+        b.append(Block("table", (["Model", "W(tf)/W0", "seed", "diff", "tf (s)", "seed", "diff",
+                                  "range (ft)", "seed", "diff", "Q_f (BTU/ft^2)", "seed", "diff",
+                                  "status"], rows)))
+    b.append(Block("p", "W(tf)/W0 is the robust figure: the final weight is very flat in the "
+                        "final time (MODEL.md section 6), so t_f and range are weakly "
+                        "determined and differ from the seed's without changing the payload."))
+    # Sensitivities
+    b.append(Block("h", "Payload sensitivities S1-S4 (lb per %)"))
+    ss = seed["sensitivities_lb_per_percent"]
+    rows = []
+    for heat in ("unconstrained", "constrained"):
+        for key in ("S1_LD", "S2_TW", "S3_SFC", "S4_Q"):
+            v = results["sensitivities"][heat].get(key)
+            s = ss.get(heat, {}).get(key)
+            if v is None and s is None:
+                continue
+            rows.append([HEAT_LABELS[heat], key, _fmt(v), _fmt(s), _diff(v, s)])
+    local = results["sensitivities"]["constrained"].get("S4_Q_local")
+    b.append(Block("table", (["heat case", "sensitivity", "ours", "seed", "diff"], rows)))
+    b.append(Block("p", f"S4 is the weight the heat limit costs per percent of the "
+                        f"unconstrained heat load it removes.  Locally, at the heat-limited "
+                        f"optimum, the multiplier of Q(tf) <= C_Q gives "
+                        f"{_fmt(local)} lb per % of Q_f.  The seed's own S2 (unconstrained, 24) "
+                        f"does not follow from its Table 2 (which gives 33)."))
+    # Tables 3-4
+    for heat, key, title in (("unconstrained", "table3", "Table 3"),
+                             ("constrained", "table4", "Table 4")):
+        seed_key = ("table3_averages_unconstrained" if key == "table3"
+                    else "table4_averages_constrained")
+        b.append(Block("h", f"{title}: trajectory averages, {HEAT_LABELS[heat]}"))
+        rows = _compare_rows(results[key], seed[seed_key],
+                             [("LD", "LD"), ("TW", "TW"), ("SFC", "SFC"), ("dEdWf", "dEdWf")],
+                             CFG_LABELS)
+        b.append(Block("table", (["Model", "(L/D)avg", "seed", "diff", "(T/W)avg", "seed",
+                                  "diff", "SFCavg", "seed", "diff", "(dE/dWf)avg", "seed",
+                                  "diff"], rows)))
+    b.append(Block("h", "Efficiency sensitivities S-hat (% per %)"))
+    se = seed["efficiency_sensitivities_percent_per_percent"]
+    rows = [[HEAT_LABELS[h], k, _fmt(v), _fmt(se[h].get(k)), _diff(v, se[h].get(k))]
+            for h, d in results["efficiency_sensitivities"].items() for k, v in d.items()]
+    b.append(Block("table", (["heat case", "sensitivity", "ours", "seed", "diff"], rows)))
+    b.append(Block("p", "The seed's unconstrained S-hat 2 (0.0208) is ten times what its own "
+                        "Table 3 gives (0.019231 vs 0.019227 over a 10 % T/W change: 0.0021); "
+                        "its constrained S-hat 2 (0.0189) does follow from Table 4."))
+    # Adjoint sensitivities
+    b.append(Block("h", "Beyond the seed: adjoint sensitivities dW(tf)/dp"))
+    for heat, table in results["adjoint_sensitivities"].items():
+        rows = [[k, _fmt(r["value"]), _fmt(r["dW_dp_adjoint"]),
+                 _fmt(r["dW_dp_finite_difference"]),
+                 _fmt(100 * r["rel_difference"], 3) + " %" if r["rel_difference"] is not None
+                 and math.isfinite(r["rel_difference"]) else "-",
+                 _fmt(r["lb_per_percent"])] for k, r in table.items()]
+        b.append(Block("p", f"{HEAT_LABELS[heat]}: from the NLP's parametric multipliers of one "
+                            f"solve, checked by central-difference re-solves (1 % steps)."))
+        b.append(Block("table", (["parameter", "value", "dW/dp adjoint (lb/unit)",
+                                  "finite difference", "difference", "lb per +1 %"], rows)))
+    # Trade
+    b.append(Block("h", "Beyond the seed: payload against heat-load limit"))
+    rows = [[_fmt(p["heat_load_limit_BTU_ft2"]) if p["heat_load_limit_BTU_ft2"] else "none",
+             _fmt(p["heat_load_BTU_ft2"]), _fmt(p["W_ratio"]), _fmt(p["tf_s"]), p["status"]]
+            for p in results["heat_trade"]]
+    b.append(Block("table", (["limit (BTU/ft^2)", "Q_f (BTU/ft^2)", "W(tf)/W0", "tf (s)",
+                              "status"], rows)))
+    b.append(Block("p", "Below the smallest limit listed as optimal the solver did not reach a "
+                        "verified optimum; that is not a proof of infeasibility."))
+    ind = results.get("indirect") or {}
+    b.append(Block("h", "The seed's indirect method"))
+    if ind.get("available"):
+        rows = [[HEAT_LABELS[h], d["status"], d["method"], _fmt(d["W_ratio"], 7),
+                 _fmt(d["direct_W_ratio"], 7), _fmt(d.get("lambda_Q"))]
+                for h, d in ind.items() if isinstance(d, dict)]
+        b.append(Block("table", (["heat case", "status", "method", "W(tf)/W0",
+                                  "direct W(tf)/W0", "lambda_Q"], rows)))
+    else:
+        b.append(Block("p", f"Not available in this build: {ind.get('reason', '')}"))
+    # Figures
+    b.append(Block("h", "Figures"))
+    for name in results.get("figures", []):
+        b.append(Block("figure", name))
+    # Reconstructions
+    b.append(Block("h", "Reconstructions and residuals"))
+    for text in RECONSTRUCTION_NOTES:
+        b.append(Block("p", text))
+    b.append(Block("h", "Timing"))
+    b.append(Block("table", (["stage", "wall s"],
+                             [[k, f"{v:.2f}"] for k, v in results["timing_s"].items()])))
+    return b
+
+
+#: Plain statements of what the reconstruction chose and what it leaves (docs/reconstruction.md).
+RECONSTRUCTION_NOTES = (
+    "alpha_n = 15 deg: cot(alpha_n) = 3.732 is the seed's high-L/D (L/D)0; with C_D0 = 0.024 the "
+    "same formula gives the seed's 2.206.",
+    "S = 1000 ft^2: not given by the seed; it makes the lift near alpha = 0 carry the weight at "
+    "the initial condition and reproduces the seed's W(tf)/W0 (0.589) and peak q (~9000 psf).",
+    "Propulsion exponents k/(k-1), (k+1)/(2(k-1)), (3k-1)/(2(k-1)): reproduce SFC0 = 0.196 and "
+    "0.177.  Residual: (T/W)0 = 0.490 against the seed's 0.472.",
+    "K_Q = 3726 BTU/ft^2 per unit Q, from the seed's pair C_Q = 142 <-> 5.291e5 BTU/ft^2.",
+    "R_e = 2.0926e7 ft: the scan's 4.8e7 ft is not Earth's radius.",
+    "Thrust along the body axis (T cos alpha, T sin alpha), from the legible T sin alpha term.",
+    "(dE/dWf)avg from eq. 3.4 with time averages, V in ft/s, W in lb, SFC in lb/hr/lb.",
+    "The final time is weakly determined (W(tf) changes by under 6e-5 for tf fixed anywhere in "
+    "200-1000 s); our optimal tf differs from the seed's 238.8 s while W(tf)/W0 agrees.",
+)
+
+
+def render_markdown(blocks: Sequence[Block]) -> str:
+    """The blocks as Markdown (figures as relative image links)."""
+    lines: list[str] = []
+    for blk in blocks:
+        if blk.kind == "h":
+            lines += ["#" * blk.level + " " + blk.content, ""]
+        elif blk.kind == "p":
+            lines += [blk.content, ""]
+        elif blk.kind == "table":
+            head, rows = blk.content
+            lines.append("| " + " | ".join(head) + " |")
+            lines.append("|" + "---|" * len(head))
+            lines += ["| " + " | ".join(r) + " |" for r in rows]
+            lines.append("")
+        elif blk.kind == "figure":
+            lines += [f"![{blk.content}]({blk.content})", ""]
+    return "\n".join(lines)
+
+
+def render_html(blocks: Sequence[Block], out: Path) -> str:
+    """The blocks as one self-contained HTML page (figures embedded as base64 PNG)."""
+    parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>sstopt report</title>",
+             "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;}"
+             "table{border-collapse:collapse;margin:1em 0;font-size:90%}"
+             "td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}"
+             "th{background:#eee}td:first-child{text-align:left}"
+             "img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}</style></head><body>"]
+    for blk in blocks:
+        if blk.kind == "h":
+            parts.append(f"<h{blk.level}>{html.escape(blk.content)}</h{blk.level}>")
+        elif blk.kind == "p":
+            parts.append(f"<p>{html.escape(blk.content)}</p>")
+        elif blk.kind == "table":
+            head, rows = blk.content
+            parts.append("<table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head)
+                         + "</tr>")
+            for r in rows:
+                parts.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r)
+                             + "</tr>")
+            parts.append("</table>")
+        elif blk.kind == "figure":
+            data = base64.b64encode((out / blk.content).read_bytes()).decode("ascii")
+            parts.append(f"<figure><img alt='{html.escape(blk.content)}' "
+                         f"src='data:image/png;base64,{data}'>"
+                         f"<figcaption>{html.escape(blk.content)}</figcaption></figure>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def write_report(out: Path, results: Mapping[str, Any]) -> tuple[Path, Path]:
+    """Write ``report.md`` and ``report.html`` into ``out`` (atomically)."""
+    blocks = report_blocks(results)
+    md = atomic_write_text(out / "report.md", render_markdown(blocks))
+    page = atomic_write_text(out / "report.html", render_html(blocks, out))
+    return md, page

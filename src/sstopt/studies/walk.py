@@ -1,0 +1,76 @@
+"""Parameter walks: warm-started continuation from one case to another (seed appendix B.2).
+
+The seed reached each configuration from the baseline by changing the
+engine constants or the drag coefficient a little at a time and
+re-optimising.  :func:`walk` does the same with step control: it tries the
+whole change, halves the step on failure and doubles it on success.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from ..config.case import Case
+from ..config.loader import case_to_dict, case_with
+from ..solution import Solution
+from ..solvers import solve
+
+
+@dataclass
+class WalkResult:
+    """The end of a walk and the path taken."""
+
+    solution: Solution
+    log: list[dict] = field(default_factory=list)
+
+    @property
+    def success(self) -> bool:
+        """True when the target was solved to optimality."""
+        return self.solution.success
+
+
+def _numeric_differences(a: Case, b: Case) -> dict[str, tuple[float, float]]:
+    fa, fb = case_to_dict(a, flat=True), case_to_dict(b, flat=True)
+    out = {}
+    for key, vb in fb.items():
+        va = fa.get(key)
+        if (isinstance(va, (int, float)) and isinstance(vb, (int, float))
+                and not isinstance(va, bool) and va != vb):
+            out[key] = (float(va), float(vb))
+    return out
+
+
+def walk(start: Solution, target: Case, *, min_step: float = 1.0 / 16.0) -> WalkResult:
+    """Continue ``start`` to ``target`` by warm-started solves of intermediate cases.
+
+    Every numeric configuration value that differs between ``start.case``
+    and ``target`` moves linearly with the walk fraction; values that are
+    not numbers on both sides (e.g. a heat limit that is absent at the
+    start) take the target's value from the first step.  A failed step is
+    halved, down to ``min_step``; a successful one doubles.  The last step
+    (the target itself) falls back to a cold start if it still fails.
+    """
+    diffs = _numeric_differences(start.case, target)
+    log: list[dict] = []
+    current, done, step = start, 0.0, 1.0
+    while done < 1.0:
+        f = min(1.0, done + step)
+        case = target if f >= 1.0 else case_with(
+            target, {k: a + f * (b - a) for k, (a, b) in diffs.items()})
+        t0 = time.perf_counter()
+        sol = solve(case, guess=current, cold_fallback=f >= 1.0 and step <= min_step)
+        log.append({"fraction": f, "status": sol.status, "W_ratio": _w(sol),
+                    "seconds": time.perf_counter() - t0})
+        if sol.success:
+            current, done = sol, f
+            step = min(2.0 * step, 1.0)
+        elif step > min_step:
+            step /= 2.0
+        else:
+            return WalkResult(sol, log)
+    return WalkResult(current, log)
+
+
+def _w(sol: Solution) -> float:
+    return float(sol.x[3, -1] / sol.case.vehicle.W0_lb) if sol.case is not None else float("nan")
