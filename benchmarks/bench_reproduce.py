@@ -1,0 +1,46 @@
+"""Benchmark of ``sstopt reproduce`` end to end (wall seconds, per stage).
+
+Run: ``python benchmarks/bench_reproduce.py [--runs N] [--jobs J]``.  Each run
+is a fresh process writing into a temporary directory; the table gives the
+median over the runs of each stage's time from ``results.json["timing_s"]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--jobs", type=int, default=2)
+    args = ap.parse_args()
+    stages: dict[str, list[float]] = {}
+    walls = []
+    for _ in range(args.runs):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "sstopt", "reproduce", "--out", tmp,
+                            "--jobs", str(args.jobs), "--quiet"], check=True,
+                           capture_output=True)
+            walls.append(time.perf_counter() - t0)
+            timing = json.loads((Path(tmp) / "results.json").read_text())["timing_s"]
+        for k, v in timing.items():
+            stages.setdefault(k, []).append(v)
+    print(f"sstopt reproduce --jobs {args.jobs}: {args.runs} runs")
+    print(f"{'stage':12s} {'median s':>9s} {'min s':>7s} {'max s':>7s}")
+    for k, v in stages.items():
+        print(f"{k:12s} {statistics.median(v):9.2f} {min(v):7.2f} {max(v):7.2f}")
+    print(f"{'process':12s} {statistics.median(walls):9.2f} {min(walls):7.2f} {max(walls):7.2f}"
+          "  (including interpreter start and imports)")
+
+
+if __name__ == "__main__":
+    main()
