@@ -55,10 +55,10 @@ def _clean(v: Any) -> Any:
     return v
 
 
-def _check_output(output: str) -> None:
+def _check_output(output: str, flag: str = "--output") -> None:
     if output not in NUMERIC_OUTPUTS:
-        raise SweepError(f"--output {output!r} is not a numeric result; allowed: "
-                         f"{', '.join(NUMERIC_OUTPUTS)}", key="--output")
+        raise SweepError(f"{flag} {output!r} is not a numeric result; allowed: "
+                         f"{', '.join(NUMERIC_OUTPUTS)}", key=flag)
 
 
 def _regress_value(p: Parameter, v: Any) -> float:
@@ -313,7 +313,7 @@ def plot_sweep(store: SweepStore, x: str, y: str, out: str | os.PathLike[str],
         For a key that is not swept, an output that is not numeric, an
         ``at`` that matches no case, or too few optimal cases.
     """
-    _check_output(z)
+    _check_output(z, "--z")
     sw = store.sweep(sweep)
     params = {p.key: p for p in sw.parameters}
     for flag, key in (("--x", x), ("--y", y)):
@@ -437,13 +437,14 @@ def _draw(X: np.ndarray, Y: np.ndarray, Z: np.ndarray, px: Parameter, py: Parame
         if ok.size:
             k = ok[0]
             cx.annotate(f"{px.key.rsplit('.', 1)[-1]} = {xv:.4g}", (C[k, i], Zc[k, i]),
-                        textcoords="offset points", xytext=(0, -10), fontsize=7,
-                        color="tab:red", ha="center")
+                        textcoords="offset points", xytext=(2, 5), fontsize=7,
+                        color="tab:red", ha="left", va="bottom", rotation=40)
     cx.set_xticks([])
-    cx.set_xlabel(f"carpet: lines of constant {px.key} (red) and {py.key} (blue)")
+    cx.set_xlabel(f"lines of constant {px.key.rsplit('.', 1)[-1]} (red) and "
+                  f"{py.key.rsplit('.', 1)[-1]} (blue)")
     cx.set_ylabel(z)
-    cx.set_title("carpet" + ("" if full_grid else " (interpolated)"), fontsize=9)
-    cx.margins(x=0.15, y=0.08)
+    cx.set_title("carpet" + ("" if full_grid else " (interpolated)"), fontsize=9, pad=22)
+    cx.margins(x=0.2, y=0.12)
     fig.suptitle(title, fontsize=10)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)

@@ -124,10 +124,11 @@ def _run_run(args: argparse.Namespace) -> int:
     else:
         c = result.counts
         other = ", ".join(f"{v} {k}" for k, v in sorted(c.items()) if k != "optimal")
+        did = (f"solved {result.n_solved} now ({result.warm_started} warm-started, "
+               f"{result.cases_per_s:.2f} cases/s on {result.workers} workers)"
+               if result.n_solved else "nothing left to solve")
         print(f"sweep {result.name} ({result.sweep_id[:8]}): {result.n_cases} cases, "
-              f"{c.get('optimal', 0)} optimal{', ' + other if other else ''}; solved "
-              f"{result.n_solved} now ({result.warm_started} warm-started, "
-              f"{result.cases_per_s:.2f} cases/s on {result.workers} workers), "
+              f"{c.get('optimal', 0)} optimal{', ' + other if other else ''}; {did}, "
               f"{result.n_previously_finished} already finished; {result.wall_s:.1f} s -> "
               f"{args.db}")
     return EXIT_OK if result.all_optimal else EXIT_NOT_OPTIMAL

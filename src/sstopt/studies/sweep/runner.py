@@ -325,6 +325,14 @@ def run_sweep(spec: SweepSpec, db: str | os.PathLike[str], *, workers: int | Non
     """
     t_start = time.perf_counter()
     mode = check_db_target(db, spec, append)
+    if mode == "resume":
+        with SweepStore(db, readonly=True) as ro:
+            if not ro.todo(spec.sweep_id):     # nothing left: no cluster needed
+                counts = ro.counts(spec.sweep_id)
+                n = sum(counts.values())
+                return SweepRun(sweep_id=spec.sweep_id, name=spec.name, db=str(db),
+                                mode=mode, n_cases=n, n_previously_finished=n, counts=counts,
+                                wall_s=time.perf_counter() - t_start)
     if client is not None:
         ctx: contextlib.AbstractContextManager[Any] = contextlib.nullcontext(client)
     else:

@@ -135,8 +135,10 @@ class Parameter:
         if u >= 1.0:
             return hi
         if self.scale == "log":
-            return float(math.exp(math.log(lo) + u * (math.log(hi) - math.log(lo))))
-        return float(lo + u * (hi - lo))
+            v = math.exp(math.log(lo) + u * (math.log(hi) - math.log(lo)))
+        else:
+            v = lo + u * (hi - lo)
+        return float(min(max(v, lo), hi))     # rounding never leaves the range
 
     def to_unit(self, value: Any) -> float:
         """Position of ``value`` in the parameter's range, 0 .. 1 (the neighbour metric)."""
@@ -378,7 +380,8 @@ def parse_sweep(text: str, *, source_path: str = "", base_dir: str | Path | None
         cp = Path(config)
         if not cp.is_absolute() and base_dir is not None:
             cp = Path(base_dir) / cp
-        config_arg = cp
+        looks_like_path = "/" in config or config.endswith(".toml")
+        config_arg = cp if (cp.is_file() or looks_like_path) else config
     try:
         base = load_case(config_arg)
     except ConfigError as exc:
@@ -472,8 +475,11 @@ def _parameter(key: str, rng: Mapping[str, Any], base: Case, sampling: Sampling,
         raise fail(pkey, "the case name is not a design parameter")
     ks = CONFIG_KEYS.get(key)
     if ks is None:
+        probe = next((rng[k] for k in ("min", "max") if k in rng),
+                     (rng.get("values") or [0.0])[0] if isinstance(rng.get("values"), list)
+                     else 0.0)
         try:  # the loader's message, with its "did you mean"
-            case_with(base, {key: 0.0})
+            case_with(base, {key: probe})
         except ConfigError as exc:
             raise fail(pkey, str(exc)) from None
         raise fail(pkey, f"unknown key {key}")  # pragma: no cover - the loader always refuses

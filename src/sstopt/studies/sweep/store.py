@@ -358,8 +358,9 @@ class SweepStore:
             con.executemany(sql, ((c.case_id, spec.method, json.dumps(c.inputs),
                                    *(c.inputs.get(k) for k in spec.keys)) for c in spec.cases))
             planned = con.total_changes - before
+            sid = spec.sweep_id
             con.executemany("INSERT OR IGNORE INTO members VALUES (?, ?, ?, ?)",
-                            ((spec.sweep_id, c.idx, c.case_id, json.dumps(c.point))
+                            ((sid, c.idx, c.case_id, json.dumps(c.point))
                              for c in spec.cases))
         return planned
 
