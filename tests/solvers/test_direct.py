@@ -154,3 +154,28 @@ def test_poor_candidates_are_not_called_optimal():
     s = DirectCollocation(opts).solve(ascent_problem(case))
     assert s.status == "not_converged"
     assert "mesh" in s.message or "re-simulat" in s.message
+
+
+@pytest.mark.parametrize(("tf_max", "drop"), [(238.8, 1.4e-5), (200.0, 4.8e-5)])
+def test_final_weight_is_flat_in_final_time(baseline_solution, tf_max, drop):
+    """MODEL.md 6: tf fixed at 238.8 s costs 1.4e-5 of W0; anywhere in 200-1000 s, < 6e-5."""
+    s = solve(load_case("baseline", [f"mission.tf_max_s={tf_max}"]), guess=baseline_solution)
+    assert s.status == "optimal", s.message
+    assert s.tf == pytest.approx(tf_max, rel=1e-6)
+    lost = baseline_solution.summary()["W_ratio"] - s.summary()["W_ratio"]
+    assert 0.0 < lost < 6e-5
+    assert lost == pytest.approx(drop, rel=0.1)
+
+
+def test_compiled_transcriptions_are_shared_only_when_equal(baseline_solution):
+    """Two q limits in one process give what each gives in a fresh cache."""
+    from sstopt.solvers import clear_cache
+
+    a = solve(load_case("baseline", ["mission.q_max_psf=4000"]), guess=baseline_solution)
+    b = solve(load_case("baseline", ["mission.q_max_psf=6000"]), guess=a)
+    clear_cache()
+    b_fresh = solve(load_case("baseline", ["mission.q_max_psf=6000"]), guess=baseline_solution)
+    assert a.success and b.success and b_fresh.success
+    assert b.summary()["peak_q_psf"] <= 6000.0
+    assert b.objective == pytest.approx(b_fresh.objective, abs=1e-7)
+    assert a.objective > b.objective   # the tighter limit costs more

@@ -28,6 +28,10 @@ DEFAULT_DIVE_LIMIT_FT = 120_000.0
 #: everywhere.  The payload cost is about 1e-3 of the limit's own cost.
 Q_LIMIT_BACKOFF = 1e-3
 
+#: Scale of the dynamic-pressure path constraint in the NLP, lb/ft^2 (a fixed
+#: typical value, so that every limit shares one compiled transcription).
+Q_PATH_SCALE_PSF = 5000.0
+
 #: Scale of the non-dimensional heat load ``Q`` for the NLP (the seed's optimum has Q = 142).
 Q_SCALE = 100.0
 
@@ -109,7 +113,7 @@ def ascent_problem(case: Case) -> OptimalControlProblem:
             return eom.evaluate(x, u[0]).q
 
         path_upper = [m.q_max_psf * (1.0 - Q_LIMIT_BACKOFF)]
-        path_scale = [m.q_max_psf]
+        path_scale = [Q_PATH_SCALE_PSF]
         path_names = ("q_psf",)
 
     tf_upper = m.tf_max_s if m.tf_max_s is not None else 3000.0

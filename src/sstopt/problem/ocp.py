@@ -93,9 +93,11 @@ class OptimalControlProblem:
     parameter_values : sequence of float
         Their values for this problem.
     structure_key : hashable or None
-        Identifies everything that shapes the NLP except the bounds and the
-        parameter values; problems with equal keys may share one compiled
-        transcription.  None disables sharing.
+        Identifies everything that shapes the dynamics, objective and path
+        functions except the parameter values; problems with equal keys (and
+        equal scales, which transcriptions compare themselves) may share one
+        compiled transcription, since bounds and boundary values are
+        arguments of the solve.  None disables sharing.
     path : callable or None
         ``path(x, u, p) -> g`` (CasADi column or numpy stack) constrained by
         ``g <= path_upper``.

@@ -262,7 +262,10 @@ def transcribe(problem: OptimalControlProblem, mesh: RadauMesh, *, tol: float = 
     """
     key = None
     if problem.structure_key is not None:
-        key = (problem.structure_key, mesh, tol, max_iter, graph)
+        # The scales are compiled into the NLP's expressions; the bounds are not.
+        scales = (tuple(map(float, problem.x_scale)), tuple(map(float, problem.u_scale)),
+                  float(problem.tf_guess), tuple(map(float, problem.path_scale)))
+        key = (problem.structure_key, scales, mesh, tol, max_iter, graph)
         hit = _CACHE.get(key)
         if hit is not None:
             return _rebind(hit, problem)
