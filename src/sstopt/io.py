@@ -9,11 +9,37 @@ partial write, and an interrupted run leaves no truncated output behind.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
-__all__ = ["atomic_write_bytes", "atomic_write_text"]
+import numpy as np
+
+__all__ = ["atomic_write_bytes", "atomic_write_text", "json_safe"]
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` with numpy scalars and arrays made plain, and NaN/inf replaced by ``None``.
+
+    Mappings become dicts with string keys, tuples and arrays become lists;
+    the result passes ``json.dumps(..., allow_nan=False)``.
+    """
+    if isinstance(obj, Mapping):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, (np.integer, np.floating)):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:

@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .io import json_safe
 from .problem.ocp import InitialGuess, OptimalControlProblem
 
 #: Status words.  "optimal" only after the checks passed.
@@ -209,7 +210,7 @@ class Solution:
         W0 = case.vehicle.W0_lb
         Wf = float(self.x[3, -1])
         Q = float(self.x[4, -1])
-        return _jsonable({
+        return json_safe({
             "status": self.status,
             "message": self.message,
             "method": self.method,
@@ -306,17 +307,3 @@ def numeric_dynamics(pr: OptimalControlProblem) -> Callable:
 
         _DYN_CACHE[key] = f
     return f
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..io import atomic_write_text
+from ..io import atomic_write_text, json_safe
 from ..solution import Solution
 
 __all__ = [
@@ -171,27 +171,6 @@ def write_trajectory_csv(solution: Solution, path: str | os.PathLike[str]) -> Pa
     for k in range(solution.t.size):
         buf.write(",".join(_fmt(col[k]) for col in columns) + "\n")
     return atomic_write_text(path, buf.getvalue())
-
-
-def json_safe(obj: Any) -> Any:
-    """``obj`` with numpy scalars and arrays made plain, and NaN/inf replaced by ``None``.
-
-    Mappings become dicts with string keys, tuples and arrays become lists;
-    the result passes ``json.dumps(..., allow_nan=False)``.
-    """
-    if isinstance(obj, Mapping):
-        return {str(k): json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, np.ndarray):
-        return json_safe(obj.tolist())
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, (np.integer, np.floating)):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def write_summary_json(summary: Mapping[str, Any], path: str | os.PathLike[str]) -> Path:

@@ -24,11 +24,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ..config.case import Case
 from ..config.loader import case_with, load_case
-from ..io import atomic_write_text
+from ..io import atomic_write_text, json_safe
 from ..problem.ascent import VEHICLE_PARAMETERS
 from ..solution import Solution
 from ..solvers import solve
@@ -255,7 +253,7 @@ def reproduce(out_dir: str | Path, jobs: int = 1, progress: bool = True,
         results_json["figures"] = [p.name for p in figs]
         stage("report", lambda: write_report(out, results_json))
     timing["total"] = time.perf_counter() - t_all
-    atomic_write_text(out / "results.json", json.dumps(_clean(results_json), indent=1) + "\n")
+    atomic_write_text(out / "results.json", json.dumps(json_safe(results_json), indent=1) + "\n")
     return results_json
 
 
@@ -312,18 +310,6 @@ def _indirect_stage(base: dict[str, Solution], progress: bool) -> dict:
                              "direct_W_ratio": sol.summary()["W_ratio"],
                              "lambda_Q": pol.info.get("lambda_Q")}
     return out
-
-
-def _clean(obj):
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, (np.floating, np.integer)):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 __all__ = ["reproduce", "load_case"]
