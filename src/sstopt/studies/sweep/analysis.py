@@ -37,7 +37,7 @@ __all__ = ["NUMERIC_OUTPUTS", "export_sweep", "format_sensitivity", "plot_sweep"
            "sensitivity"]
 
 #: Result columns that can be analysed or plotted.
-NUMERIC_OUTPUTS = (*SUMMARY_COLUMNS, "solve_s", "wall_s")
+NUMERIC_OUTPUTS = (*SUMMARY_COLUMNS, "solve_s", "wall_s", "cpu_s")
 
 
 def _clean(v: Any) -> Any:

@@ -9,8 +9,7 @@ the next case is chosen as the pending case nearest, in the normalised
 parameter space, to a case already solved to optimality; that neighbour's
 stored trajectory (a compact float32 guess, never a pickled ``Solution``)
 and its mesh history start the solve.  The first cases, with no neighbour
-yet, are spread out (the one nearest the centre of the ranges first, then
-each as far as possible from those in flight) and solved cold.
+yet, are the ones nearest the base case (one per worker), solved cold.
 
 Rerunning a sweep resumes it: cases already finished are read back from the
 database (also as warm-start neighbours) and not solved again.
@@ -71,14 +70,15 @@ def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes |
     -------
     dict
         ``status``, ``message``, ``summary`` (the JSON figures), ``trajectory``
-        (compact blob), ``meshes``, ``solve_s``, ``wall_s``, ``worker``,
-        ``worker_rss_mb``.  Exceptions are returned as ``status = "error"``.
+        (compact blob), ``meshes``, ``solve_s``, ``wall_s``, ``cpu_s`` (CPU
+        seconds of the worker process), ``worker``, ``worker_rss_mb``.
+        Exceptions are returned as ``status = "error"``.
     """
     from ... import __version__
     from ...config.loader import case_from_dict
     from ...solvers.driver import solve
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out: dict[str, Any] = {"worker": worker_label(), "sstopt_version": __version__}
     try:
         case = case_from_dict(dict(inputs))
@@ -99,6 +99,7 @@ def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes |
     except Exception as exc:  # noqa: BLE001 - reported as the case's result
         out.update(status="error", message=f"{type(exc).__name__}: {exc}", summary=None)
     out["wall_s"] = time.perf_counter() - t0
+    out["cpu_s"] = time.process_time() - c0
     out["worker_rss_mb"] = _rss_mb()
     return out
 
@@ -122,8 +123,9 @@ class _Planner:
     optimal case (updated in O(pending) per finished case).
     """
 
-    def __init__(self, unit: np.ndarray):
+    def __init__(self, unit: np.ndarray, origin: np.ndarray | None = None):
         self.unit = unit
+        self.origin = np.full(unit.shape[1], 0.5) if origin is None else origin
         m = unit.shape[0]
         self.remaining = np.ones(m, bool)
         self.best_d = np.full(m, np.inf)
@@ -144,7 +146,7 @@ class _Planner:
         """True if some pending case has a finished neighbour."""
         return bool(np.any(np.isfinite(self.best_d[self.remaining])))
 
-    def next(self, inflight: list[int]) -> tuple[int, tuple[str, bytes, list[int] | None] | None]:
+    def next(self) -> tuple[int, tuple[str, bytes, list[int] | None] | None]:
         """Index of the next case and its neighbour (None: solve cold)."""
         idx = np.flatnonzero(self.remaining)
         if idx.size == 0:
@@ -153,14 +155,10 @@ class _Planner:
         if warm.size:
             i = int(warm[np.argmin(self.best_d[warm])])
             nb = self.neighbours[int(self.best_nb[i])]
-        else:  # nothing solved yet: spread the cold starts
+        else:  # nothing solved yet: cold starts, nearest the base case first (the generic
+            # guesses are made for it; a cold start in a far corner can take many times longer)
             pts = self.unit[idx]
-            if inflight:
-                busy = self.unit[inflight]
-                d = np.sqrt(((pts[:, None, :] - busy[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
-                i = int(idx[np.argmax(d)])
-            else:
-                i = int(idx[np.argmin(((pts - 0.5) ** 2).sum(axis=1))])
+            i = int(idx[np.argmin(((pts - self.origin) ** 2).sum(axis=1))])
             nb = None
         self.remaining[i] = False
         return i, nb
@@ -291,7 +289,8 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
 
 def run_sweep(spec: SweepSpec, db: str | os.PathLike[str], *, workers: int | None = None,
               scheduler: str | None = None, append: bool = False, progress: bool = True,
-              client: Any = None, worker_timeout_s: float = 120.0) -> SweepRun:
+              client: Any = None, worker_timeout_s: float = 120.0,
+              warm: bool = True) -> SweepRun:
     """Run (or resume) ``spec`` on Dask and record every case in the database ``db``.
 
     Parameters
@@ -312,6 +311,8 @@ def run_sweep(spec: SweepSpec, db: str | os.PathLike[str], *, workers: int | Non
         Use this client (neither ``workers`` nor ``scheduler`` then).
     worker_timeout_s : float
         How long to wait for a worker to join an external scheduler.
+    warm : bool
+        Warm-start from neighbours (False: every case cold, for comparisons).
 
     Returns
     -------
@@ -349,7 +350,7 @@ def run_sweep(spec: SweepSpec, db: str | os.PathLike[str], *, workers: int | Non
             store.lock()
             mode = store.check_compatible(spec, append)
             store.register(spec)
-            return _drive(spec, store, cl, mode, progress, t_start)
+            return _drive(spec, store, cl, mode, progress, t_start, warm)
         finally:
             store.close()
 
@@ -362,7 +363,7 @@ def _nthreads(client: Any) -> int:
 
 
 def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress: bool,
-           t_start: float) -> SweepRun:
+           t_start: float, warm: bool = True) -> SweepRun:
     from distributed import as_completed
 
     sid = spec.sweep_id
@@ -373,8 +374,8 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
     run = SweepRun(sweep_id=sid, name=spec.name, db=str(store.path), mode=mode,
                    n_cases=n_cases, n_previously_finished=n_cases - len(todo),
                    workers=_nthreads(client))
-    planner = _Planner(spec.unit_points([p for _c, _i, p in todo]))
-    for cid, point, blob, meshes in finished:
+    planner = _Planner(spec.unit_points([p for _c, _i, p in todo]), _origin(spec))
+    for cid, point, blob, meshes in finished if warm else ():
         planner.add_finished(spec.unit_points([point])[0], cid, blob, meshes)
     bar = _progress(progress, total=n_cases, initial=run.n_previously_finished, desc=spec.name)
     ok = counts0.get("optimal", 0)
@@ -393,7 +394,7 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
             if cold >= threads and not planner.has_warm():
                 return
             try:
-                i, nb = planner.next([j for j, _ in inflight.values()])
+                i, nb = planner.next()
             except StopIteration:
                 return
             cid, inputs, _point = todo[i]
@@ -421,8 +422,10 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
             if res.get("worker") and res.get("worker_rss_mb") is not None:
                 w = res["worker"]
                 run.worker_rss_mb[w] = max(run.worker_rss_mb.get(w, 0.0), res["worker_rss_mb"])
-            if res["status"] == "optimal" and res.get("trajectory"):
-                planner.add_finished(planner.unit[i], cid, res["trajectory"], res.get("meshes"))
+            if res["status"] == "optimal":
+                if warm and res.get("trajectory"):
+                    planner.add_finished(planner.unit[i], cid, res["trajectory"],
+                                         res.get("meshes"))
                 ok += 1
             else:
                 bad += 1
@@ -442,6 +445,21 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
     run.counts = store.counts(sid)
     run.wall_s = t_end - t_start
     return run
+
+
+def _origin(spec: SweepSpec) -> np.ndarray:
+    """The base case in the sweep's normalised coordinates (clipped to the ranges)."""
+    from .spec import getattr_dotted
+
+    out = []
+    for p in spec.parameters:
+        v = getattr_dotted(spec.base, p.key)
+        try:
+            u = p.to_unit(v) if v is not None else 0.5
+        except (TypeError, ValueError):
+            u = 0.5
+        out.append(min(max(u, 0.0), 1.0))
+    return np.array(out, float)
 
 
 def _progress(enabled: bool, *, total: int, initial: int, desc: str):

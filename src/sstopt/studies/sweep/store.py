@@ -71,8 +71,8 @@ SUMMARY_COLUMNS: dict[str, str] = {
 }
 
 _RUN_COLUMNS: dict[str, str] = {
-    "solve_s": "REAL", "wall_s": "REAL", "warm_from": "TEXT", "meshes_json": "TEXT",
-    "worker": "TEXT", "worker_rss_mb": "REAL", "finished_utc": "TEXT",
+    "solve_s": "REAL", "wall_s": "REAL", "cpu_s": "REAL", "warm_from": "TEXT",
+    "meshes_json": "TEXT", "worker": "TEXT", "worker_rss_mb": "REAL", "finished_utc": "TEXT",
     "sstopt_version": "TEXT", "summary_json": "TEXT", "trajectory": "BLOB",
 }
 
@@ -202,6 +202,10 @@ class SweepStore:
                     for statement in _SCHEMA.split(";"):
                         if statement.strip():
                             self.con.execute(statement)
+                    have = {r[1] for r in self.con.execute("PRAGMA table_info(cases)")}
+                    for col, sqltype in {**SUMMARY_COLUMNS, **_RUN_COLUMNS}.items():
+                        if col not in have:     # a database from before the column existed
+                            self.con.execute(f"ALTER TABLE cases ADD COLUMN {col} {sqltype}")
                     self.con.execute("INSERT OR IGNORE INTO meta VALUES (?, ?)",
                                      ("schema_version", str(SCHEMA_VERSION)))
                     self.con.execute("INSERT OR IGNORE INTO meta VALUES (?, ?)",
@@ -418,6 +422,7 @@ class SweepStore:
         values.update(
             status=str(result["status"]), message=str(result.get("message", "")),
             solve_s=_finite(result.get("solve_s")), wall_s=_finite(result.get("wall_s")),
+            cpu_s=_finite(result.get("cpu_s")),
             warm_from=result.get("warm_from"),
             meshes_json=None if meshes is None else json.dumps(list(meshes)),
             worker=result.get("worker"), worker_rss_mb=_finite(result.get("worker_rss_mb")),
