@@ -789,6 +789,8 @@ def search_lambda_q_zero(problem: OptimalControlProblem, guess: InitialGuess | S
     method : str
         Label of the returned solution.
     """
+    from .continuation import ContinuationOptions, march  # noqa: PLC0415
+
     t_start = time.perf_counter()
     o = options or IndirectOptions()
     s = stop_index(problem, o)
@@ -797,44 +799,53 @@ def search_lambda_q_zero(problem: OptimalControlProblem, guess: InitialGuess | S
     g = guess.as_guess() if isinstance(guess, Solution) else guess
     C = float(g.x[s, -1])
     setup = make_setup(problem, o, stop_fixed=True, L=C, active_upper=())
+    setup = setup.with_inputs(target=_target_with(setup, s, C))
     z = z_from_guess(setup, g)
-    path: list[dict[str, float]] = []
-    nr = None
-    iters = nfev = 0
+    nr = setup.newton(z)
+    path: list[dict[str, Any]] = []
+    iters, nfev = nr.iterations, nr.nfev
     ok = False
+    co = ContinuationOptions(first_step=1.0, max_step=1.0, steps=None, tol=o.tol)
     for _ in range(max_iter):
-        st = setup.with_inputs(L=C, target=_target_with(setup, s, C))
-        nr = st.newton(z)
-        iters += nr.iterations
-        nfev += nr.nfev
         if not nr.converged:
-            path.append({"C_Q": C, "lambda_Q": math.nan, "converged": False})
+            path.append({"C_Q": C, "lambda_Q": math.nan, "converged": False,
+                         "message": nr.message})
             break
-        z = nr.z
-        lam_q = float(z[s])      # lambda_bar_Q(t0) = lambda_bar_Q(tf): constant
-        r, J, JL = st.residual_jacobian(z)
+        lam_q = float(nr.z[s])      # lambda_bar_Q(t0) = lambda_bar_Q(tf): it is constant
+        r, J, JL = setup.residual_jacobian(nr.z)
         dz_dC = -np.linalg.solve(J, JL)
         path.append({"C_Q": C, "lambda_Q": lam_q, "converged": True,
                      "dlambda_Q_dC_Q": float(dz_dC[s])})
-        setup = st
         if abs(lam_q) <= tol:
             ok = True
             break
-        dC = -lam_q / float(dz_dC[s])
-        dC = float(np.clip(dC, -0.2 * C, 0.2 * C))
-        z = z + dz_dC * dC          # tangent predictor for the next C_Q
-        C += dC
+        # Newton step on C_Q (at most 25 %), walked with step control.
+        dC = float(np.clip(-lam_q / float(dz_dC[s]), -0.25 * C, 0.25 * C))
+        target = setup.with_inputs(L=C + dC, target=_target_with(setup, s, C + dC))
+        m = march(setup, nr.z, target, co, label="C_Q search")
+        iters += m.iterations
+        nfev += m.nfev
+        if not m.ok:
+            path.append({"C_Q": C + dC, "lambda_Q": math.nan, "converged": False,
+                         "message": f"could not reach this C_Q (stopped at s = "
+                                    f"{m.reached:.3g})"})
+            setup, nr = m.setup, m.newton
+            C = setup.L_given
+            break
+        setup, nr = m.setup, m.newton
+        C = setup.L_given
     sol = assemble_solution(setup, nr, method=method, reference=reference,
                             timings={"solve": time.perf_counter() - t_start})
     sol.info["lambda_Q_search"] = path
     sol.iterations, sol.nfev = iters, nfev
-    if not ok and sol.success:
+    if not ok:
         sol.status = NOT_CONVERGED
         sol.message = (f"The search for lambda_Q = 0 did not converge in {max_iter} steps "
-                       f"(last C_Q = {C:.6g}, lambda_Q = {path[-1]['lambda_Q']:.2e}).")
-    elif ok and sol.success:
+                       f"(last C_Q = {C:.6g}, lambda_Q = {path[-1]['lambda_Q']:.2e}). "
+                       + sol.message)
+    elif sol.success:
         sol.message += (f" Heat-unconstrained optimum: C_Q = {C:.6g} with lambda_Q = "
-                        f"{path[-1]['lambda_Q']:.1e} after {len(path)} C_Q values.")
+                        f"{path[-1]['lambda_Q']:.1e} after {len(path)} values of C_Q.")
     sol.timings["total"] = time.perf_counter() - t_start
     return sol
 
