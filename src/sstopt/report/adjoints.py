@@ -1,0 +1,105 @@
+"""The seed's Figure 6: adjoint (costate) histories, written as PNG.
+
+The adjoints are shown in the seed's non-dimensional scaling (section 4.3):
+for states ``x_bar = x / S`` the adjoints are ``lambda_bar = lambda S`` with
+``S = [E_ref, h_ref, 1, W0, 1]`` (:func:`~sstopt.solvers.indirect.seed_scales`),
+where ``lambda = dJ/dx`` are the solution's costates in physical units and
+``J = -W(tf)/W0``.  Then ``lambda_bar_W(tf) = -1`` and ``lambda_bar_gamma(tf)
+= 0`` (transversality), as in the seed's (A.1.5); time is in seconds, as in
+the seed's plots.  Plotting only reads :class:`~sstopt.solution.Solution`
+objects (an indirect solution's adjoints, or a direct solution's estimates
+from its multipliers).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from ..solution import OPTIMAL, Solution
+from ..solvers.indirect import seed_scales
+from .figures import _new_figure, save_figure
+
+__all__ = ["ADJOINT_FIGURES", "fig06_adjoints", "scaled_adjoints"]
+
+ADJOINT_FIGURES: tuple[str, ...] = ("fig06_adjoints.png",)
+"""File names written by this module."""
+
+#: Panels of the figure: state name, axis label (the seed's scaling).
+_PANELS: tuple[tuple[str, str], ...] = (
+    ("E", r"$\lambda_E\,E_{ref}$  (non-dim.)"),
+    ("h", r"$\lambda_h\,h_{ref}$  (non-dim.)"),
+    ("gamma", r"$\lambda_\gamma$  (per rad, non-dim.)"),
+    ("W", r"$\lambda_W\,W_0$  (non-dim.)"),
+)
+
+
+def scaled_adjoints(solution: Solution) -> dict[str, np.ndarray]:
+    """The solution's adjoints in the seed's scaling, ``lambda_i S_i``, by state name.
+
+    Raises
+    ------
+    ValueError
+        If the solution has no costates.
+    """
+    if solution.costates is None:
+        raise ValueError("the solution has no costates to plot")
+    S = seed_scales(solution.problem)
+    lam = np.asarray(solution.costates, float) * S[:, None]
+    return dict(zip(solution.problem.state_names, lam, strict=True))
+
+
+def _label(solution: Solution) -> str:
+    case = solution.case
+    name = "solution" if case is None else case.name
+    lim = None if case is None else case.mission.heat_load_max_BTU_ft2
+    name += ", unconstrained" if lim is None else f", Q_f <= {lim:.3g} BTU/ft^2"
+    name += f" ({solution.method})"
+    if solution.status != OPTIMAL:
+        name += f" [{solution.status}]"
+    return name
+
+
+def fig06_adjoints(solutions: Solution | Mapping[str, Solution],
+                   path: str | os.PathLike[str]) -> Path:
+    """Write the seed's Figure 6, the adjoint histories, and return the path.
+
+    Four panels against time (s): ``lambda_E E_ref``, ``lambda_h h_ref``,
+    ``lambda_gamma`` and ``lambda_W W0`` (the seed's non-dimensional
+    adjoints; ``lambda = dJ/dx`` with ``J = -W(tf)/W0``).  The constant
+    ``lambda_Q`` (zero for unconstrained heating) is given in the legend.
+
+    Parameters
+    ----------
+    solutions : Solution or mapping of str to Solution
+        One solution, or several to overlay (label -> solution).
+    path : path-like
+        PNG file to write (atomically).
+    """
+    sols = {_label(solutions): solutions} if isinstance(solutions, Solution) \
+        else dict(solutions)
+    if not sols:
+        raise ValueError("no solutions to plot")
+    fig = _new_figure(figsize=(8.0, 6.0))
+    axes = fig.subplots(2, 2, sharex=True).ravel()
+    for k, (label, sol) in enumerate(sols.items()):
+        lam = scaled_adjoints(sol)
+        lq = lam.get("Q")
+        extra = "" if lq is None else f", $\\lambda_Q$ = {float(np.median(lq)):.2g}"
+        for ax, (name, _ylabel) in zip(axes, _PANELS, strict=True):
+            if name not in lam:
+                continue
+            ax.plot(sol.t, lam[name], lw=1.4, color=f"C{k}",
+                    label=label + extra if ax is axes[0] else None)
+    for ax, (_name, ylabel) in zip(axes, _PANELS, strict=True):
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    for ax in axes[2:]:
+        ax.set_xlabel("time (s)")
+    axes[0].legend(fontsize=7, loc="best")
+    fig.suptitle("Fig. 6. Adjoint time histories (seed's non-dimensional scaling, "
+                 r"$\lambda = \partial J/\partial x$, $J = -W(t_f)/W_0$)", fontsize=9)
+    return save_figure(fig, path)
