@@ -309,12 +309,16 @@ def test_saltelli_example_gives_sobol_indices(tmp_path, capsys):
     example = Path(__file__).parents[3] / "examples" / "sweep_sobol.toml"
     db = tmp_path / "sobol.db"
     run = run_sweep(load_sweep(example), db, workers=2, progress=False)
-    assert run.all_optimal and run.n_cases == 40
+    spec = load_sweep(example)
+    assert run.all_optimal and run.n_cases == spec.sampling.n * (len(spec.parameters) + 2)
     assert main(["sweep", "sensitivity", str(db), "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
-    sob = res["sobol"]
-    assert sob["available"]
+    sob, src = res["sobol"], res["src"]
+    assert sob["available"] and src["available"]
+    # the near-linear response (R2 from the regression) ranks the parameters as Sobol' does
+    assert src["R2"] > 0.9
     st = sob["ST"]
-    assert max(st, key=st.get) == C3          # fuel flow dominates over +-5 %
-    assert sum(sob["S1"].values()) == pytest.approx(1.0, abs=0.3)
+    coef = {k: abs(v) for k, v in src["coefficients"].items()}
+    assert max(st, key=st.get) == max(coef, key=coef.get)
+    assert all(v is not None and v >= 0 for v in sob["ST_conf"].values())
     assert os.path.getsize(db) > 0

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sstopt.config.loader import case_with, load_case
+from sstopt.config.loader import case_to_dict, case_with, load_case
 from sstopt.studies.sweep.spec import (
     MAX_CASES,
     Parameter,
@@ -64,6 +64,29 @@ def test_case_identity_is_the_resolved_case_not_its_name():
     c3 = spec.cases[-1].point["vehicle.propulsion.C3_per_ft"]
     assert case_id(case_with(base, {"vehicle.aero.CD0": 0.024,
                                     "vehicle.propulsion.C3_per_ft": c3})) in ids
+
+
+@pytest.mark.parametrize("text", [GRID, """
+[base.set]
+"solver.max_iter" = 500
+[parameters]
+"mission.q_max_psf" = { min = 3000, max = 6000 }
+"vehicle.propulsion.C1" = { rel = 0.02, scale = "log" }
+[sampling]
+method = "lhs"
+n = 5
+""", """
+[parameters]
+"vehicle.W0_lb" = { values = [250000, 300000] }
+"solver.mesh_intervals" = { values = [16, 20] }
+"mission.tf_max_s" = { values = [400.0, 500.0] }
+"""])
+def test_planned_cases_are_the_validated_resolved_cases(text):
+    spec = parse_sweep(text)
+    for c in spec.cases:
+        case = case_with(spec.base, {**c.point, "name": c.name})
+        assert c.inputs == case_to_dict(case, flat=True)
+        assert c.case_id == case_id(case, spec.method)
 
 
 def test_sweep_id_ignores_name_and_comments_but_not_ranges():

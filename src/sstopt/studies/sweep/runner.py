@@ -23,6 +23,7 @@ import math
 import os
 import sys
 import time
+import uuid
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -265,7 +266,7 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
 
     if scheduler:
         try:
-            client = Client(scheduler, timeout="20s")
+            client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError) as exc:
             raise SweepError(f"--scheduler {scheduler!r}: cannot connect ({exc})",
                              key="--scheduler") from None
@@ -374,7 +375,8 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
     run = SweepRun(sweep_id=sid, name=spec.name, db=str(store.path), mode=mode,
                    n_cases=n_cases, n_previously_finished=n_cases - len(todo),
                    workers=_nthreads(client))
-    planner = _Planner(spec.unit_points([p for _c, _i, p in todo]), _origin(spec))
+    planner = _Planner(spec.unit_points([p for _c, p in todo]), _origin(spec))
+    token = uuid.uuid4().hex[:8]
     for cid, point, blob, meshes in finished if warm else ():
         planner.add_finished(spec.unit_points([point])[0], cid, blob, meshes)
     bar = _progress(progress, total=n_cases, initial=run.n_previously_finished, desc=spec.name)
@@ -397,11 +399,11 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
                 i, nb = planner.next()
             except StopIteration:
                 return
-            cid, inputs, _point = todo[i]
+            cid = todo[i][0]
             blob, meshes, nb_id = (None, None, None) if nb is None else (nb[1], nb[2], nb[0])
             n_sub += 1
-            fut = client.submit(solve_case, inputs, spec.method, blob, meshes, pure=False,
-                                key=f"sstopt-sweep-{cid[:16]}-{n_sub}")
+            fut = client.submit(solve_case, store.inputs(cid), spec.method, blob, meshes,
+                                pure=False, key=f"sstopt-sweep-{cid[:12]}-{token}-{n_sub}")
             inflight[fut] = (i, nb_id)
             ac.add(fut)
 

@@ -188,12 +188,22 @@ class Sampling:
 
 @dataclass(frozen=True)
 class PlannedCase:
-    """One point of a sweep: its index, identity, swept values and the full resolved case."""
+    """One point of a sweep: its index, identity, swept values and the full resolved case.
+
+    Only the swept values are held per case (``base`` is shared by all the
+    cases of a sweep), so that a large plan stays small in memory.
+    """
 
     idx: int
     case_id: str
     point: dict[str, Any]
-    inputs: dict[str, Any]
+    base: dict[str, Any] = field(repr=False, compare=False)
+    name: str = ""
+
+    @property
+    def inputs(self) -> dict[str, Any]:
+        """The resolved case as dotted keys (:func:`~sstopt.config.loader.case_to_dict` flat)."""
+        return {**self.base, **self.point, "name": self.name}
 
 
 @dataclass(frozen=True)
@@ -606,22 +616,19 @@ def _plan(spec: SweepSpec, fail) -> list[PlannedCase]:
         points = [{p.key: p.from_unit(float(u)) for p, u in zip(spec.parameters, row,
                                                                 strict=True)}
                   for row in unit]
+    base = _identity_inputs(spec.base)
     cases = []
     for idx, point in enumerate(points):
         try:
-            case = case_with(spec.base, point)
+            case_with(spec.base, point)         # every rule of the configuration, per case
         except ConfigError as exc:
             key = exc.key or "parameters"
             raise fail(f"parameters.{key}" if key in point else key,
                        f"case {idx} ({_point_text(point)}): {exc}") from None
-        case = _named(case, f"{spec.name}-{idx}")
-        inputs = case_to_dict(case, flat=True)
-        cases.append(PlannedCase(idx, case_id(case, spec.method), dict(point), inputs))
+        # the resolved case is the base with the swept (already coerced) values replaced
+        ident = _hash({"case": {**base, **point}, "method": spec.method})
+        cases.append(PlannedCase(idx, ident, dict(point), base, f"{spec.name}-{idx}"))
     return cases
-
-
-def _named(case: Case, name: str) -> Case:
-    return dataclasses.replace(case, name=name)
 
 
 def _point_text(point: Mapping[str, Any]) -> str:

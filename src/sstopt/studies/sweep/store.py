@@ -360,7 +360,7 @@ class SweepStore:
                    f"VALUES ({', '.join('?' * len(cols))})")
             before = con.total_changes
             con.executemany(sql, ((c.case_id, spec.method, json.dumps(c.inputs),
-                                   *(c.inputs.get(k) for k in spec.keys)) for c in spec.cases))
+                                   *(c.point.get(k) for k in spec.keys)) for c in spec.cases))
             planned = con.total_changes - before
             sid = spec.sweep_id
             con.executemany("INSERT OR IGNORE INTO members VALUES (?, ?, ?, ?)",
@@ -383,15 +383,23 @@ class SweepStore:
             out.append(d)
         return out
 
-    def todo(self, sweep_id: str) -> list[tuple[str, dict[str, Any], dict[str, Any]]]:
+    def todo(self, sweep_id: str) -> list[tuple[str, dict[str, Any]]]:
         """Cases of the sweep still to solve (``pending`` or ``error``), each once:
-        ``(case_id, inputs, point)`` in sampling order."""
+        ``(case_id, point)`` in sampling order."""
         rows = self.con.execute(
-            "SELECT m.case_id, c.inputs_json, m.point_json, MIN(m.idx) AS first FROM members m "
+            "SELECT m.case_id, m.point_json, MIN(m.idx) AS first FROM members m "
             "JOIN cases c ON c.case_id = m.case_id WHERE m.sweep_id = ? "
             "AND c.status NOT IN ('optimal', 'not_converged', 'infeasible') "
             "GROUP BY m.case_id ORDER BY first", (sweep_id,)).fetchall()
-        return [(r[0], json.loads(r[1]), json.loads(r[2])) for r in rows]
+        return [(r[0], json.loads(r[1])) for r in rows]
+
+    def inputs(self, case_id: str) -> dict[str, Any]:
+        """The resolved case (dotted keys) of ``case_id``."""
+        row = self.con.execute("SELECT inputs_json FROM cases WHERE case_id = ?",
+                               (case_id,)).fetchone()
+        if row is None:
+            raise KeyError(case_id)
+        return json.loads(row[0])
 
     def warm_starts(self, sweep_id: str) -> list[tuple[str, dict[str, Any], bytes, list | None]]:
         """Optimal cases of the sweep that can seed warm starts:
