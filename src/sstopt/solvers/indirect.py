@@ -648,15 +648,17 @@ def assemble_solution(setup: ShootingSetup, nr: NewtonResult, *, method: str = "
         problems.append("the control is clamped on a bound where H would decrease inside")
     if clamped.any():
         info["clamped_times"] = t[clamped.any(axis=0)].tolist()
-    # Multipliers of the terminal constraints: nu_i = lambda_i(tf) - dphi/dx_i.
-    mult = {names[i]: float(lam[i, -1] - dphi_dx[i])
-            for i in (*pr.final_equalities, *setup.active_upper)}
-    sign_ok = all(mult[names[i]] >= -1e-9 * abs(dphi_dx).max() - 1e-14
+    # Multipliers of the terminal constraints, nu_i = lambda_i(tf) - dphi/dx_i; the
+    # Solution reports dJ*/d(target_i) = -nu_i.  An active upper bound needs nu_i >= 0.
+    nu = {names[i]: float(lam[i, -1] - dphi_dx[i])
+          for i in (*pr.final_equalities, *setup.active_upper)}
+    mult = {k: -v for k, v in nu.items()}
+    sign_ok = all(nu[names[i]] >= -1e-9 * abs(dphi_dx).max() - 1e-14
                   for i in setup.active_upper)
     checks["inequality_multiplier_sign_ok"] = sign_ok
     if not sign_ok:
         problems.append("an inequality treated as active has a multiplier of the wrong sign ("
-                        + ", ".join(f"{names[i]}: {mult[names[i]]:.2e}"
+                        + ", ".join(f"{names[i]}: {nu[names[i]]:.2e}"
                                     for i in setup.active_upper) + "): the bound is not active")
     violated = [names[i] for i, v in pr.final_upper.items() if i not in setup.active_upper
                 and x[i, -1] > v * (1 + 1e-9) + 1e-12]
@@ -798,42 +800,50 @@ def search_lambda_q_zero(problem: OptimalControlProblem, guess: InitialGuess | S
         raise ValueError(f"{problem.name} has no stopping state")
     g = guess.as_guess() if isinstance(guess, Solution) else guess
     C = float(g.x[s, -1])
-    setup = make_setup(problem, o, stop_fixed=True, L=C, active_upper=())
-    setup = setup.with_inputs(target=_target_with(setup, s, C))
-    z = z_from_guess(setup, g)
-    nr = setup.newton(z)
+    # Coarse integration until lambda_Q is small, then the solver's own steps.
+    coarse = dataclasses.replace(o, steps=max(o.segments, (o.steps // 2) - (o.steps // 2)
+                                              % o.segments), tol=max(o.tol, 1e-8))
     path: list[dict[str, Any]] = []
-    iters, nfev = nr.iterations, nr.nfev
+    iters = nfev = 0
     ok = False
-    co = ContinuationOptions(first_step=1.0, max_step=1.0, steps=None, tol=o.tol)
-    for _ in range(max_iter):
-        if not nr.converged:
-            path.append({"C_Q": C, "lambda_Q": math.nan, "converged": False,
-                         "message": nr.message})
-            break
-        lam_q = float(nr.z[s])      # lambda_bar_Q(t0) = lambda_bar_Q(tf): it is constant
-        r, J, JL = setup.residual_jacobian(nr.z)
-        dz_dC = -np.linalg.solve(J, JL)
-        path.append({"C_Q": C, "lambda_Q": lam_q, "converged": True,
-                     "dlambda_Q_dC_Q": float(dz_dC[s])})
-        if abs(lam_q) <= tol:
-            ok = True
-            break
-        # Newton step on C_Q (at most 25 %), walked with step control.
-        dC = float(np.clip(-lam_q / float(dz_dC[s]), -0.25 * C, 0.25 * C))
-        target = setup.with_inputs(L=C + dC, target=_target_with(setup, s, C + dC))
-        m = march(setup, nr.z, target, co, label="C_Q search")
-        iters += m.iterations
-        nfev += m.nfev
-        if not m.ok:
-            path.append({"C_Q": C + dC, "lambda_Q": math.nan, "converged": False,
-                         "message": f"could not reach this C_Q (stopped at s = "
-                                    f"{m.reached:.3g})"})
+    co = ContinuationOptions(first_step=1.0, max_step=1.0, steps=None)
+    z = None
+    for stage_o, stage_tol in ((coarse, max(tol, 1e-7)), (o, tol)):
+        setup = make_setup(problem, stage_o, stop_fixed=True, L=C, active_upper=())
+        setup = setup.with_inputs(target=_target_with(setup, s, C))
+        nr = setup.newton(z_from_guess(setup, g) if z is None else z)
+        iters, nfev = iters + nr.iterations, nfev + nr.nfev
+        ok = False
+        for _ in range(max_iter):
+            if not nr.converged:
+                path.append({"C_Q": C, "lambda_Q": math.nan, "converged": False,
+                             "steps": stage_o.steps, "message": nr.message})
+                break
+            lam_q = float(nr.z[s])      # lambda_bar_Q(t0) = lambda_bar_Q(tf): constant
+            r, J, JL = setup.residual_jacobian(nr.z)
+            dz_dC = -np.linalg.solve(J, JL)
+            path.append({"C_Q": C, "lambda_Q": lam_q, "converged": True,
+                         "steps": stage_o.steps, "dlambda_Q_dC_Q": float(dz_dC[s])})
+            if abs(lam_q) <= stage_tol:
+                ok = True
+                break
+            # Newton step on C_Q (at most 25 %), walked with step control.
+            dC = float(np.clip(-lam_q / float(dz_dC[s]), -0.25 * C, 0.25 * C))
+            target = setup.with_inputs(L=C + dC, target=_target_with(setup, s, C + dC))
+            m = march(setup, nr.z, target, co, label="C_Q search")
+            iters += m.iterations
+            nfev += m.nfev
             setup, nr = m.setup, m.newton
             C = setup.L_given
+            if not m.ok:
+                path.append({"C_Q": C + dC, "lambda_Q": math.nan, "converged": False,
+                             "steps": stage_o.steps,
+                             "message": f"could not reach this C_Q (stopped at s = "
+                                        f"{m.reached:.3g})"})
+                break
+        if not ok:
             break
-        setup, nr = m.setup, m.newton
-        C = setup.L_given
+        z = nr.z
     sol = assemble_solution(setup, nr, method=method, reference=reference,
                             timings={"solve": time.perf_counter() - t_start})
     sol.info["lambda_Q_search"] = path
