@@ -462,8 +462,8 @@ def solve_indirect(problem: OptimalControlProblem, guess: InitialGuess | Solutio
         The problem.
     guess : InitialGuess or Solution, optional
         A start with costates (``dJ/dx``): a direct solution, a neighbouring
-        indirect solution.  Without costates: the ascent is started by the
-        seed's continuation from short trajectories
+        indirect solution.  Without costates (or without a guess): the ascent
+        is started by the seed's continuation from short trajectories
         (:func:`~sstopt.solvers.continuation.continuation_from_scratch`);
         other problems from :func:`estimate_costates` on their own guess.
     options : IndirectOptions, optional
@@ -484,8 +484,7 @@ def solve_indirect(problem: OptimalControlProblem, guess: InitialGuess | Solutio
     o = options or IndirectOptions()
     if guess is None or (guess.costates if isinstance(guess, Solution | InitialGuess)
                          else None) is None:
-        if guess is None and problem.meta.get("case") is not None and \
-                stop_index(problem, o) is not None:
+        if problem.meta.get("case") is not None and stop_index(problem, o) is not None:
             from .continuation import continuation_from_scratch  # noqa: PLC0415
 
             return continuation_from_scratch(problem, options=o)
@@ -717,8 +716,11 @@ def assemble_solution(setup: ShootingSetup, nr: NewtonResult, *, method: str = "
                 r2 = setup.refined(2).residual(nr.z)
                 Jr = nr.jacobian if nr.jacobian is not None else nr.last_jacobian
                 dz = -np.linalg.lstsq(Jr, r2, rcond=None)[0]
+                # The answer is defined by the initial adjoints (and L); the node values
+                # of multiple shooting follow from them.
+                keep = list(range(pr.n_x)) + ([lay.n_z - 1] if lay.L_free else [])
                 checks["refined_residual"] = float(np.max(np.abs(r2)))
-                checks["refined_change"] = float(np.max(np.abs(dz)))
+                checks["refined_change"] = float(np.max(np.abs(dz[keep])))
             except (RuntimeError, np.linalg.LinAlgError, TypeError) as exc:
                 checks["refined_change"] = math.inf
                 checks["refined_error"] = str(exc)
@@ -750,6 +752,11 @@ def assemble_solution(setup: ShootingSetup, nr: NewtonResult, *, method: str = "
                        f"Newton iterations, max |H + dphi/dtf| T {H_dev:.1e}, max |dH/du| T "
                        f"{Hu_max:.1e}, min d2H/du2 T {lc_min:.2e}, re-simulation error "
                        f"{checks.get('resim_max_rel_error', math.nan):.1e}.")
+        if clamped.any():
+            sol.message += (f" The control is clamped on its bounds at {clamped.sum()} of "
+                            f"{clamped.size} points (t = {t[clamped.any(axis=0)].min():.4g} to "
+                            f"{t[clamped.any(axis=0)].max():.4g} s), where dH/du = 0 has no "
+                            f"root inside the bounds.")
     return sol
 
 

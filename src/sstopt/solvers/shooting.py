@@ -168,7 +168,7 @@ class ShootingLayout:
     control_step_max : float
         Largest Newton step of the control per iteration (control units).
     scales : tuple of float
-        State scales ``S`` (costates are scaled by ``1/S``... i.e. ``lambda S``).
+        State scales ``S``: the unknowns and residuals use ``x / S`` and ``lambda S``.
     time_scale : float
         Scale of the Hamiltonian residual (s).
     L_scale : float
