@@ -471,5 +471,6 @@ def _progress(enabled: bool, *, total: int, initial: int, desc: str):
         from tqdm import tqdm
     except ImportError:  # pragma: no cover - tqdm is a dependency of the sweep extra
         return None
+    tty = sys.stderr.isatty()
     return tqdm(total=total, initial=initial, desc=desc, unit="case", file=sys.stderr,
-                smoothing=0.1, mininterval=0.5, dynamic_ncols=True)
+                smoothing=0.1, mininterval=0.5 if tty else 10.0, dynamic_ncols=tty)
