@@ -694,6 +694,9 @@ def assemble_solution(setup: ShootingSetup, nr: NewtonResult, *, method: str = "
         Hp_int = CubicSpline(t, Hp, axis=1).integrate(0.0, tf)
         sens = dict(zip(pr.parameter_names, (float(v) for v in np.atleast_1d(Hp_int)),
                         strict=True))
+    if "Q" in names:
+        # lambda_Q (seed's scaling): constant; zero at the heat-unconstrained optimum.
+        info["lambda_Q"] = float(np.median(lam[names.index("Q")] * S[names.index("Q")]))
     info["H"] = H.ravel()
     info["H_u"] = Hu
     info["H_uu"] = Huu
