@@ -22,7 +22,7 @@ import pytest
 from sstopt.cli import main
 from sstopt.config.loader import case_from_dict
 from sstopt.solvers.driver import solve
-from sstopt.studies.sweep import SweepStore, load_sweep, run_sweep
+from sstopt.studies.sweep import CompactGuess, SweepStore, load_sweep, run_sweep
 
 CD0, C3 = "vehicle.aero.CD0", "vehicle.propulsion.C3_per_ft"
 SWEEP = f"""
@@ -104,6 +104,12 @@ def test_local_cluster_sweep(reference):
     sol = solve(case_from_dict(mid.inputs))
     assert sol.status == "optimal"
     assert rows[mid.case_id]["W_ratio"] == pytest.approx(sol.summary()["W_ratio"], abs=W_TOL)
+    # the direct solver takes the mesh hint of a compact guess (as it does for a Solution)
+    g = sol.as_guess()
+    warm = solve(case_from_dict(mid.inputs),
+                 guess=CompactGuess(t=g.t, x=g.x, u=g.u, meshes=(16, 32, 64)))
+    assert warm.status == "optimal" and warm.info["meshes"][0] == 32
+    assert warm.summary()["W_ratio"] == pytest.approx(sol.summary()["W_ratio"], abs=W_TOL)
 
 
 def test_rerun_solves_nothing(reference, sweep_file, capsys):
