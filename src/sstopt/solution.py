@@ -123,8 +123,12 @@ class Solution:
     def resimulate(self, rtol: float = 1e-10, atol: float = 1e-10, t_eval=None):
         """Integrate the dynamics with scipy's ``solve_ivp`` (DOP853) under :attr:`control`.
 
-        Returns the scipy result; states are in physical units.  ``atol`` is
-        relative to the problem's state scales.
+        A piecewise control (one polynomial per mesh interval, as the direct
+        solver returns) is integrated interval by interval, so that the
+        integrator never steps across a jump of the control; any other
+        control in one pass.  Returns an object with scipy's ``success``,
+        ``message``, ``t``, ``y`` and ``nfev``; states in physical units.
+        ``atol`` is relative to the problem's state scales.
         """
         pr = self.problem
         f = numeric_dynamics(pr)
@@ -134,8 +138,41 @@ class Solution:
         def rhs(t, x):
             return f(x, control(t))
 
-        return solve_ivp(rhs, (0.0, self.tf), np.asarray(pr.x0, float), method="DOP853",
-                         rtol=rtol, atol=atol * scale, t_eval=t_eval, dense_output=False)
+        x0 = np.asarray(pr.x0, float)
+        starts = getattr(control, "starts", None)
+        if not starts or len(starts) < 2:
+            return solve_ivp(rhs, (0.0, self.tf), x0, method="DOP853", rtol=rtol,
+                             atol=atol * scale, t_eval=t_eval)
+        edges = [*starts[1:], self.tf]
+        t_eval = None if t_eval is None else np.asarray(t_eval, float)
+        ts, ys, nfev, t_a, x = [], [], 0, 0.0, x0
+
+        def first_step(span: float) -> float:
+            # Skip DOP853's starting-step estimate (a dozen evaluations per interval):
+            # a third of the interval, which its error control then adapts.
+            return span / 3.0
+
+        for k, t_b in enumerate(edges):
+            if t_eval is None:
+                sel = np.array([t_b])
+                keep = np.array([True])
+            else:
+                last = k == len(edges) - 1
+                want = t_eval[(t_eval >= t_a) & ((t_eval <= t_b) if last else (t_eval < t_b))]
+                # always evaluate the interval's end, to continue from it
+                sel = want if want.size and want[-1] == t_b else np.append(want, t_b)
+                keep = np.arange(sel.size) < want.size
+            r = solve_ivp(rhs, (t_a, t_b), x, method="DOP853", rtol=rtol, atol=atol * scale,
+                          t_eval=sel, first_step=first_step(t_b - t_a))
+            nfev += r.nfev
+            if not r.success or r.t.size != sel.size:
+                return _IVPResult(False, str(r.message), np.concatenate([*ts, r.t]),
+                                  np.hstack([*ys, r.y]), nfev)
+            ts.append(r.t[keep])
+            ys.append(r.y[:, keep])
+            x, t_a = r.y[:, -1], t_b
+        return _IVPResult(True, "The solver successfully reached the end of the integration "
+                          "interval.", np.concatenate(ts), np.hstack(ys), nfev)
 
     def check(self) -> dict[str, Any]:
         """Re-simulate and measure; store and return the figures.
@@ -235,6 +272,17 @@ class Solution:
         if case is None:
             raise TypeError("this solution is not an ascent: no case in problem.meta")
         return case
+
+
+@dataclass
+class _IVPResult:
+    """The parts of scipy's ``OdeResult`` that :meth:`Solution.resimulate` returns."""
+
+    success: bool
+    message: str
+    t: np.ndarray
+    y: np.ndarray
+    nfev: int
 
 
 def _rebuild_ascent_solution(case, state: dict) -> Solution:
