@@ -24,6 +24,11 @@ from scipy.integrate import solve_ivp
 from .io import json_safe
 from .problem.ocp import InitialGuess, OptimalControlProblem
 
+#: Relative tolerance of the re-simulation in :meth:`Solution.check`.  Its own
+#: error (about 1e-8 of the final state) is a hundredth of the discretisation
+#: errors it measures and a ten-thousandth of the 1e-4 acceptance tolerance.
+CHECK_RTOL = 1e-9
+
 #: Status words.  "optimal" only after the checks passed.
 OPTIMAL = "optimal"
 NOT_CONVERGED = "not_converged"
@@ -183,7 +188,7 @@ class Solution:
         magnitude of the target; ``resim_path_max_scaled_error`` is the
         largest difference over the whole path in units of the state scales.
         """
-        sim = self.resimulate(t_eval=self.t)
+        sim = self.resimulate(rtol=CHECK_RTOL, t_eval=self.t)
         pr = self.problem
         checks: dict[str, Any] = {"resim_success": bool(sim.success)}
         if not sim.success or sim.y.shape[1] != self.t.size:

@@ -1,6 +1,5 @@
 """Energy-state equations of motion: numpy and CasADi agree, derivatives are right."""
 
-import dataclasses
 import math
 
 import casadi as ca
@@ -17,7 +16,7 @@ from sstopt.models import (
     Vehicle,
 )
 
-FIELDS = [f.name for f in dataclasses.fields(FlightState) if f.name != "rates"]
+FIELDS = [name for name in FlightState._fields if name != "rates"]
 
 # the baseline, and one with every optional effect switched on (thrust-axis tilt, no C_D0)
 EOMS = {

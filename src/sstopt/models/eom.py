@@ -8,7 +8,7 @@ numpy arrays and on CasADi symbols alike (see :mod:`sstopt.models.backend`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -25,9 +25,11 @@ STATE_UNITS: tuple[str, ...] = ("ft", "ft", "rad", "lb", "1")
 """Units of the five states, in order."""
 
 
-@dataclass(frozen=True)
-class FlightState:
+class FlightState(NamedTuple):
     """Every derived quantity at a point of the trajectory (numpy or CasADi).
+
+    A named tuple: cheap to build at every right-hand-side evaluation of a
+    re-simulation or a shooting step.
 
     Attributes are in ft, s, lb, slug, rad: ``V`` (ft/s), ``mach``, ``p``
     (lb/ft^2), ``rho`` (slug/ft^3), ``density_ratio``, ``q`` (lb/ft^2),
