@@ -86,8 +86,8 @@ class SolverOptions:
 
     alpha_min_deg: float = -15.0
     alpha_max_deg: float = 20.0
-    mesh_intervals: int = 16
-    collocation_degree: int = 3
+    mesh_intervals: int = 8
+    collocation_degree: int = 5
     mesh_tol: float = 1e-6
     max_mesh_iterations: int = 5
     nlp_tol: float = 1e-9

@@ -73,8 +73,8 @@ class DirectOptions:
         CasADi graph of the NLP (see :func:`~sstopt.solvers.collocation.transcribe`).
     """
 
-    screen_intervals: tuple[int, ...] = (16, 24)
-    degree: int = 3
+    screen_intervals: tuple[int, ...] = (8, 12)
+    degree: int = 5
     mesh_tol: float = 1e-6
     max_refinements: int = 5
     min_intervals: int = 16
