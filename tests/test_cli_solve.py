@@ -66,7 +66,7 @@ def test_baseline_json_is_the_interface_contract(baseline):
     assert out.count("\n") == 1  # exactly one JSON object, on one line
     data = json.loads(out)
     check_schema(data)
-    assert data["status"] == "optimal" and data["method"] == "direct"
+    assert data["status"] == "optimal" and data["method"] == DEFAULT_METHOD
     for key in FLOAT_KEYS:
         assert isinstance(data[key], float) and math.isfinite(data[key]), key
     for key in ("h_ft", "mach", "gamma_deg"):

@@ -194,9 +194,10 @@ def _run_figures(args: argparse.Namespace) -> int:
 # solve
 # ---------------------------------------------------------------------------
 
-#: Method of ``sstopt solve`` when ``--method`` is not given.  Switch to "auto"
-#: (direct, then indirect polish) once the indirect solver has landed.
-DEFAULT_METHOD = "direct"
+#: Method of ``sstopt solve`` when ``--method`` is not given: "auto" = direct
+#: collocation, then the seed's indirect shooting polishes it (the direct answer
+#: stands, and the message says so, when the polish fails).
+DEFAULT_METHOD = "auto"
 
 #: Choices of ``--method``; the same as :data:`sstopt.solvers.driver.METHODS` (not
 #: imported here so that ``--help`` does not load the solvers).

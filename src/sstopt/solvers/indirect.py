@@ -879,6 +879,18 @@ def _target_with(setup: ShootingSetup, i: int, value: float) -> np.ndarray:
 # ----------------------------------------------------------------------
 # --method auto
 # ----------------------------------------------------------------------
+def _polish_not_applicable(problem: OptimalControlProblem, direct: Solution) -> str | None:
+    """Why the indirect polish cannot apply to ``direct``, or None when it can."""
+    if not direct.success:
+        return f"the direct solver's status is {direct.status}"
+    if problem.n_path:
+        return ("the indirect method does not handle path constraints ("
+                + ", ".join(problem.path_names) + ")")
+    if direct.checks.get("tf_at_bound") or abs(direct.tf - problem.tf_upper) < 1e-6 * direct.tf:
+        return "the final time is on its bound, which the indirect method does not handle"
+    return None
+
+
 def polish(problem: OptimalControlProblem, direct: Solution,
            options: IndirectOptions | None = None) -> Solution:
     """Polish a direct solution with the indirect method (``--method auto``).
@@ -893,6 +905,12 @@ def polish(problem: OptimalControlProblem, direct: Solution,
     o = options or IndirectOptions()
     reason = None
     sol = None
+    skip = _polish_not_applicable(problem, direct)
+    if skip is not None:
+        out = dataclasses.replace(direct, method="auto")
+        out.info = {**direct.info, "polish": {"used": False, "reason": skip}}
+        out.message = f"{direct.message} Not polished by the indirect method: {skip}."
+        return out
     if direct.costates is None or not np.all(np.isfinite(direct.costates)):
         reason = "the direct solution has no costate estimates"
     else:
