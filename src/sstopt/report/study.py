@@ -233,6 +233,14 @@ def report_blocks(results: Mapping[str, Any]) -> list[Block]:
         b.append(Block("table", (["Model", "(L/D)avg", "seed", "diff", "(T/W)avg", "seed",
                                   "diff", "SFCavg", "seed", "diff", "(dE/dWf)avg", "seed",
                                   "diff"], rows)))
+    avg = results.get("trajectory_averages", {})
+    notes = [f"{CFG_LABELS[cfg]}, {HEAT_LABELS[h]}: the trajectory passes incidence "
+             f"{a['min_incidence_deg']:.2f} deg, where L/D = cot(incidence) is unbounded when "
+             f"C_D0 = 0, so its time average ({_fmt(a['LD'])}) is dominated by that arc; the "
+             f"ratio of the time-averaged lift and drag is {_fmt(a['LD_of_average_forces'])}."
+             for h, rows in avg.items() for cfg, a in rows.items()
+             if a.get("LD", 0) > 20 and "min_incidence_deg" in a]
+    b.extend(Block("p", n) for n in notes)
     b.append(Block("h", "Efficiency sensitivities S-hat (% per %)"))
     se = seed["efficiency_sensitivities_percent_per_percent"]
     rows = [[HEAT_LABELS[h], k, _fmt(v), _fmt(se[h].get(k)), _diff(v, se[h].get(k))]
@@ -266,10 +274,30 @@ def report_blocks(results: Mapping[str, Any]) -> list[Block]:
     b.append(Block("h", "The seed's indirect method"))
     if ind.get("available"):
         rows = [[HEAT_LABELS[h], d["status"], d["method"], _fmt(d["W_ratio"], 7),
-                 _fmt(d["direct_W_ratio"], 7), _fmt(d.get("lambda_Q"))]
-                for h, d in ind.items() if isinstance(d, dict)]
+                 _fmt(d["direct_W_ratio"], 7), _fmt(d.get("C_Q"), 6), _fmt(d.get("lambda_Q"))]
+                for h, d in ind.items() if h in HEAT_LABELS]
+        b.append(Block("p", "Both baselines polished by the seed's shooting method (five "
+                            "initial adjoints, residuals at Q = C_Q), started from the direct "
+                            "solver's costate estimates."))
         b.append(Block("table", (["heat case", "status", "method", "W(tf)/W0",
-                                  "direct W(tf)/W0", "lambda_Q"], rows)))
+                                  "direct W(tf)/W0", "C_Q", "lambda_Q"], rows)))
+        srch = ind.get("lambda_Q_search")
+        if srch:
+            seed_txt = seed["baseline_text"]["unconstrained"]
+            b.append(Block("p", "The heat-unconstrained optimum by the seed's search for "
+                                "lambda_Q = 0 over C_Q (appendix A.2), from the heat-limited "
+                                "optimum."))
+            b.append(Block("table", (["quantity", "ours", "seed", "diff"], [
+                ["C_Q", _fmt(srch["C_Q"], 6), _fmt(seed_txt["CQ"]), _diff(srch["C_Q"],
+                                                                        seed_txt["CQ"])],
+                ["heat load (BTU/ft^2)", _fmt(srch["heat_load_BTU_ft2"]),
+                 _fmt(seed_txt["heat_load_BTU_ft2"]),
+                 _diff(srch["heat_load_BTU_ft2"], seed_txt["heat_load_BTU_ft2"])],
+                ["lambda_Q", _fmt(srch["lambda_Q"]), _fmt(seed_txt["lambda_Q"]), "-"],
+                ["W(tf)/W0", _fmt(srch["W_ratio"], 7), _fmt(seed_txt["W_ratio"]),
+                 _diff(srch["W_ratio"], seed_txt["W_ratio"])],
+                ["status", srch["status"], "-", "-"],
+                ["search steps", str(len(srch["path"])), "-", "-"]])))
     else:
         b.append(Block("p", f"Not available in this build: {ind.get('reason', '')}"))
     # Figures

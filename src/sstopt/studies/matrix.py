@@ -57,7 +57,10 @@ def trajectory_averages(sol: Solution) -> dict[str, float]:
     ``dEdWf = V/(W SFC) (1 - 1/((T/W)(L/D)))`` evaluated with the time-averaged
     speed (ft/s), weight (lb), SFC (lb/hr/lb), T/W and L/D **[reconstructed]**:
     with these units it reproduces the seed's order of magnitude (0.019).
-    Also returns the averages ``V`` and ``W`` used.
+    Also returns the averages ``V`` and ``W`` used, the ratio of the
+    time-averaged lift and drag, and the smallest incidence ``alpha + alpha_n``
+    (deg) flown: near zero incidence with ``C_D0 = 0`` the instantaneous L/D
+    is unbounded and dominates its time average.
     """
     fl = sol.flight()
     t = sol.t
@@ -68,7 +71,16 @@ def trajectory_averages(sol: Solution) -> dict[str, float]:
     V = _time_average(t, fl.V)
     Wa = _time_average(t, W)
     dEdWf = V / (Wa * SFC) * (1.0 - 1.0 / (TW * LD))
-    return {"LD": LD, "TW": TW, "SFC": SFC, "dEdWf": dEdWf, "V_fps": V, "W_lb": Wa}
+    # The time average of L/D diverges where a trajectory passes theta = alpha + alpha_n
+    # near 0 with C_D0 = 0 (L/D = cot theta); the ratio of the averaged forces does not.
+    LD_forces = _time_average(t, fl.L) / _time_average(t, fl.D)
+    return {"LD": LD, "TW": TW, "SFC": SFC, "dEdWf": dEdWf, "V_fps": V, "W_lb": Wa,
+            "LD_of_average_forces": LD_forces,
+            "min_incidence_deg": float(np.degrees(np.min(sol.u[0])) + _alpha_n(sol))}
+
+
+def _alpha_n(sol: Solution) -> float:
+    return float(sol.case.vehicle.aero.alpha_n_deg)
 
 
 def efficiency_changes(table1: Mapping[str, Mapping[str, float]]) -> dict[str, float]:

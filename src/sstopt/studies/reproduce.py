@@ -293,11 +293,17 @@ def _adjoint_table(sol: Solution, fd: dict[str, tuple]) -> dict[str, dict]:
 
 
 def _indirect_stage(base: dict[str, Solution], progress: bool) -> dict:
-    """Polish both baselines with the indirect solver, when it is available."""
+    """The seed's method on both baselines: polish, and the lambda_Q = 0 search (A.2).
+
+    The search starts from the heat-limited optimum (C_Q = 66.56) and moves
+    C_Q until the constant adjoint lambda_Q vanishes: the heat-unconstrained
+    optimum, which the seed found near C_Q = 142 with lambda_Q of order 1e-7.
+    """
     try:
-        from ..solvers import indirect  # noqa: F401
+        from ..solvers import indirect
     except ImportError as exc:
         return {"summary": {"available": False, "reason": str(exc)}}
+    from ..problem.ascent import ascent_problem
     from ..solvers.driver import solve as _solve
 
     out: dict[str, Any] = {"solutions": {}, "summary": {"available": True}}
@@ -308,7 +314,18 @@ def _indirect_stage(base: dict[str, Solution], progress: bool) -> dict:
         out["summary"][h] = {"status": sm["status"], "method": sm["method"],
                              "message": sm["message"], "W_ratio": sm["W_ratio"],
                              "direct_W_ratio": sol.summary()["W_ratio"],
-                             "lambda_Q": pol.info.get("lambda_Q")}
+                             "lambda_Q": pol.info.get("lambda_Q"), "C_Q": sm["Q"]}
+    con = out["solutions"].get("constrained")
+    if con is not None and con.success and con.method != "direct":
+        unc_case = base["unconstrained"].case
+        found = indirect.search_lambda_q_zero(ascent_problem(unc_case), con)
+        sm = found.summary()
+        out["summary"]["lambda_Q_search"] = {
+            "status": sm["status"], "message": sm["message"], "start_C_Q": float(con.x[4, -1]),
+            "C_Q": sm["Q"], "heat_load_BTU_ft2": sm["heat_load_BTU_ft2"],
+            "lambda_Q": found.info.get("lambda_Q"), "W_ratio": sm["W_ratio"],
+            "direct_unconstrained_W_ratio": base["unconstrained"].summary()["W_ratio"],
+            "path": found.info.get("lambda_Q_search", [])}
     return out
 
 
