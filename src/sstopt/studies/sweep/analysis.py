@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from ...io import atomic_write_bytes, atomic_write_text
+from ...io import atomic_write_bytes, atomic_write_text, json_safe
 from .spec import Parameter, SweepError
 from .store import SUMMARY_COLUMNS, StoredSweep, SweepStore
 
@@ -38,21 +38,6 @@ __all__ = ["NUMERIC_OUTPUTS", "export_sweep", "format_sensitivity", "plot_sweep"
 
 #: Result columns that can be analysed or plotted.
 NUMERIC_OUTPUTS = (*SUMMARY_COLUMNS, "solve_s", "wall_s", "cpu_s")
-
-
-def _clean(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_clean(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return [_clean(x) for x in v.tolist()]
-    if isinstance(v, np.floating | float):
-        f = float(v)
-        return f if math.isfinite(f) else None
-    if isinstance(v, np.integer):
-        return int(v)
-    return v
 
 
 def _check_output(output: str, flag: str = "--output") -> None:
@@ -105,7 +90,7 @@ def sensitivity(store: SweepStore, sweep: str | None = None,
         result["output_range"] = [float(y_all.min()), float(y_all.max())]
     result["src"] = _src(params, used, output)
     result["sobol"] = _sobol(sw, params, members, output)
-    return _clean(result)
+    return json_safe(result)
 
 
 def _src(params: Sequence[Parameter], used: Sequence[Mapping[str, Any]],
