@@ -43,3 +43,9 @@ def test_resimulation_interval_by_interval_matches_one_pass(baseline_solution):
 def test_summary_is_valid_json(baseline_solution):
     text = json.dumps(baseline_solution.summary(), allow_nan=False)
     assert '"W_ratio"' in text
+
+
+def test_piecewise_control_is_clipped_to_its_bounds():
+    c = PiecewisePolynomialControl((0.0,), (((1.0, 0.0, 0.0),),), (-0.5,), (0.5,))   # t^2
+    assert c(0.5)[0] == pytest.approx(0.25)
+    assert c(2.0)[0] == 0.5

@@ -310,10 +310,16 @@ class PiecewisePolynomialControl:
     coefficients : tuple
         ``coefficients[i][k]``: polynomial coefficients of control ``i`` on
         interval ``k``, highest power first, in ``t - starts[k]``.
+    lower, upper : tuple of float, optional
+        Bounds of each control.  The polynomials through the collocation
+        values can overshoot between the points where a control rides a
+        bound; the control the vehicle can fly is clipped to them.
     """
 
     starts: tuple[float, ...]
     coefficients: tuple[tuple[tuple[float, ...], ...], ...]
+    lower: tuple[float, ...] | None = None
+    upper: tuple[float, ...] | None = None
 
     def __call__(self, t: float) -> np.ndarray:
         """Control values at time ``t`` (s); extrapolates outside the intervals."""
@@ -326,6 +332,10 @@ class PiecewisePolynomialControl:
             for c in ci[k]:          # Horner
                 acc = acc * s + c
             out[i] = acc
+        if self.lower is not None:
+            np.maximum(out, self.lower, out=out)
+        if self.upper is not None:
+            np.minimum(out, self.upper, out=out)
         return out
 
 

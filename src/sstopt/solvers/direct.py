@@ -375,7 +375,10 @@ def _control_polynomials(tr: Transcription, u: np.ndarray, tf: float):
     uc = u.reshape(u.shape[0], K, d)
     coefs = tuple(tuple(tuple(float(c) for c in np.polyfit(tc[k] - tb[k], uc[i, k], d - 1))
                         for k in range(K)) for i in range(u.shape[0]))
-    control = PiecewisePolynomialControl(tuple(float(v) for v in tb[:-1]), coefs)
+    pr = tr.problem
+    control = PiecewisePolynomialControl(tuple(float(v) for v in tb[:-1]), coefs,
+                                         tuple(map(float, pr.u_lower)),
+                                         tuple(map(float, pr.u_upper)))
     return control
 
 
