@@ -158,7 +158,8 @@ def _compare_rows(ours: Mapping, seed: Mapping, keys: Sequence[tuple[str, str]],
         for key, seed_key in keys:
             v = ours.get(cfg, {}).get(key)
             s = seed.get(cfg, {}).get(seed_key) if seed else None
-            row += [_fmt(v), _fmt(s), _diff(v, s)]
+            digits = 5 if key in ("W_ratio", "dEdWf") else 4
+            row += [_fmt(v, digits), _fmt(s, digits), _diff(v, s)]
         rows.append(row)
     return rows
 
