@@ -306,7 +306,7 @@ def _write_solve_outputs(solution, summary: dict, out: Path) -> list[Path]:
 
 
 # ---------------------------------------------------------------------------
-# sweep (implemented in sstopt.studies.sweep)
+# reproduce (implemented in sstopt.studies.reproduce)
 # ---------------------------------------------------------------------------
 
 def _add_reproduce(subparsers: argparse._SubParsersAction) -> None:
@@ -341,6 +341,10 @@ def _run_reproduce(args: argparse.Namespace) -> int:
         return EXIT_NOT_OPTIMAL
     return EXIT_OK
 
+
+# ---------------------------------------------------------------------------
+# sweep (implemented in sstopt.studies.sweep)
+# ---------------------------------------------------------------------------
 
 def _add_sweep(subparsers: argparse._SubParsersAction) -> None:
     from .studies.sweep.cli import add_sweep_parser  # argparse only; the work loads on run
