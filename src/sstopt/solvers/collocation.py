@@ -186,22 +186,17 @@ class Transcription:
         us = np.asarray(pr.u_scale, float)[:, None]
         return float(w[self.idx_tf] * pr.tf_guess), w[self.idx_x] * xs, w[self.idx_u] * us
 
-    def solve(self, w0: np.ndarray, lam_w0: np.ndarray | None = None,
-              lam_g0: np.ndarray | None = None, parameters=None) -> NLPResult:
-        """Solve the NLP from ``w0`` (optionally with multipliers for a warm start)."""
+    def solve(self, w0: np.ndarray, parameters=None) -> NLPResult:
+        """Solve the NLP from ``w0`` (clipped into the bounds) at ``parameters``.
+
+        ``parameters`` defaults to the problem's own parameter values.
+        """
         lbx, ubx, lbg, ubg = self.bounds()
         w0 = np.clip(w0, lbx, ubx)
         p = np.asarray(self.problem.parameter_values if parameters is None else parameters,
                        float)
         args = dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
         solver = self.solver
-        if lam_w0 is not None and lam_g0 is not None:
-            args.update(lam_x0=lam_w0, lam_g0=lam_g0)
-            solver = self.stats.get("warm_solver")
-            if solver is None:
-                solver = ca.nlpsol("colloc_warm", "ipopt", self.stats["nlp"],
-                                   self.stats["warm_options"])
-                self.stats["warm_solver"] = solver
         t0 = time.perf_counter()
         out = solver(**args)
         elapsed = time.perf_counter() - t0
@@ -357,21 +352,10 @@ def _build(pr: OptimalControlProblem, mesh: RadauMesh, *, tol: float, max_iter: 
         "show_eval_warnings": False,
     }
     solver = ca.nlpsol("colloc", "ipopt", nlp, opts)
-    warm_opts = dict(opts)
-    warm_opts.update({
-        "ipopt.warm_start_init_point": "yes",
-        "ipopt.warm_start_bound_push": 1e-9,
-        "ipopt.warm_start_bound_frac": 1e-9,
-        "ipopt.warm_start_slack_bound_push": 1e-9,
-        "ipopt.warm_start_slack_bound_frac": 1e-9,
-        "ipopt.warm_start_mult_bound_push": 1e-9,
-        "ipopt.mu_init": 1e-6,
-        "ipopt.mu_strategy": "monotone",
-    })
     grad = ca.Function("gradJ", [w, p], [ca.gradient(J, w)])
     return Transcription(
         problem=pr, mesh=mesh, solver=solver, n_w=n_w, n_g=int(g.shape[0]),
         idx_x=idx_x, idx_u=idx_u, idx_tf=idx_tf, g_cont=g_cont, g_path=g_path,
         n_colloc_rows=n_colloc_rows, build_s=0.0,
-        stats={"nlp": nlp, "warm_options": warm_opts, "objective_gradient": grad},
+        stats={"objective_gradient": grad},
     )
