@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from . import __version__
-from .config.case import Case
+from .config.case import Case, get_dotted
 from .config.loader import CONFIG_KEYS, ConfigError, case_to_toml, load_case, preset_names
 
 __all__ = [
@@ -131,9 +131,7 @@ def _run_config_show(args: argparse.Namespace) -> int:
 def _run_config_keys(args: argparse.Namespace) -> int:
     defaults = load_case()
     for key, spec in CONFIG_KEYS.items():
-        value = defaults
-        for part in key.split("."):
-            value = getattr(value, part)
+        value = get_dotted(defaults, key)
         shown = "(absent)" if value is None else repr(value)
         unit = "" if spec.unit in ("", "1") else f" [{spec.unit}]"
         print(f"{key}{unit} = {shown}  allowed: {spec.range_text}; {spec.doc}")

@@ -7,8 +7,10 @@ these objects.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from ..models import (
     EnergyStateEOM,
@@ -17,6 +19,26 @@ from ..models import (
     StagnationHeating,
     Vehicle,
 )
+
+
+def get_dotted(obj: Any, key: str) -> Any:
+    """``getattr`` along a dotted key: ``get_dotted(case, "vehicle.aero.CD0")``."""
+    for part in key.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def replace_dotted(obj: Any, key: str, value: Any) -> Any:
+    """A copy of the (nested, frozen) dataclass ``obj`` with the dotted field ``key`` set.
+
+    No validation: the value may be a number or a CasADi symbol (see
+    :func:`sstopt.problem.ascent.with_parameters`); user input goes through
+    :func:`sstopt.config.loader.case_with`.
+    """
+    head, _, rest = key.partition(".")
+    if not rest:
+        return dataclasses.replace(obj, **{head: value})
+    return dataclasses.replace(obj, **{head: replace_dotted(getattr(obj, head), rest, value)})
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ from pathlib import Path
 from types import NoneType, UnionType
 from typing import Any
 
-from .case import Case
+from .case import Case, get_dotted, replace_dotted
 
 __all__ = [
     "CONFIG_KEYS", "PRESET_TABLE_KEYS", "ConfigError", "KeySpec", "case_from_dict",
@@ -431,19 +431,6 @@ def parse_override(text: str) -> tuple[str, Any]:
 # building and validating cases
 # ---------------------------------------------------------------------------
 
-def _get(obj: Any, key: str) -> Any:
-    for part in key.split("."):
-        obj = getattr(obj, part)
-    return obj
-
-
-def _replace_nested(obj: Any, parts: Sequence[str], value: Any) -> Any:
-    if len(parts) == 1:
-        return dataclasses.replace(obj, **{parts[0]: value})
-    child = getattr(obj, parts[0])
-    return dataclasses.replace(obj, **{parts[0]: _replace_nested(child, parts[1:], value)})
-
-
 def _apply(case: Case, values: Mapping[str, Any]) -> Case:
     """Check each value against its spec, then set them all; returns a new Case."""
     checked: dict[str, Any] = {}
@@ -453,7 +440,7 @@ def _apply(case: Case, values: Mapping[str, Any]) -> Case:
             raise _unknown_key(key, value)
         checked[key] = spec.coerce(value)
     for key, value in checked.items():
-        case = _replace_nested(case, key.split("."), value)
+        case = replace_dotted(case, key, value)
     # the derived key: the atmosphere's hydrostatic gravity follows the planet's
     if case.atmosphere.g_fps2 != case.planet.g_fps2:
         case = dataclasses.replace(
@@ -484,7 +471,7 @@ def validate_case(case: Case) -> Case:
         On the first violation.
     """
     for key, spec in CONFIG_KEYS.items():
-        spec.coerce(_get(case, key))
+        spec.coerce(get_dotted(case, key))
     m, s = case.mission, case.solver
     if not m.hf_ft > m.h0_ft:
         raise _range_error("mission.hf_ft", m.hf_ft, f"> mission.h0_ft = {m.h0_ft:g} ft",
@@ -589,7 +576,7 @@ def case_to_dict(case: Case, flat: bool = False) -> dict[str, Any]:
     """
     out: dict[str, Any] = {}
     for key in CONFIG_KEYS:
-        value = _get(case, key)
+        value = get_dotted(case, key)
         if value is None:
             continue
         if flat:
@@ -633,7 +620,7 @@ def case_to_toml(case: Case) -> str:
             lines += ["", f"[{table}]"]
         for spec in specs:
             leaf = spec.key.rpartition(".")[2]
-            value = _get(case, spec.key)
+            value = get_dotted(case, spec.key)
             note = f"# {spec.doc}" if spec.kind is str else f"# {spec.range_text}; {spec.doc}"
             if value is None:
                 lines.append(f"# {leaf} = ...  {note}")

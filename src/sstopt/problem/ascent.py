@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 
-from ..config.case import Case
+from ..config.case import Case, get_dotted, replace_dotted
 from ..models.eom import STATE_NAMES
 from .ocp import InitialGuess, OptimalControlProblem, ProblemInfeasible
 
@@ -50,23 +49,10 @@ VEHICLE_PARAMETERS: tuple[str, ...] = (
 )
 
 
-def _get(obj, dotted: str):
-    for part in dotted.split("."):
-        obj = getattr(obj, part)
-    return obj
-
-
-def _replace(obj, parts: list[str], value):
-    if len(parts) == 1:
-        return dataclasses.replace(obj, **{parts[0]: value})
-    child = getattr(obj, parts[0])
-    return dataclasses.replace(obj, **{parts[0]: _replace(child, parts[1:], value)})
-
-
 def with_parameters(case: Case, names, values) -> Case:
     """Return ``case`` with the dotted fields ``names`` set to ``values`` (numbers or symbols)."""
     for name, value in zip(names, values, strict=True):
-        case = _replace(case, name.split("."), value)
+        case = replace_dotted(case, name, value)
     return case
 
 
@@ -96,7 +82,7 @@ def ascent_problem(case: Case) -> OptimalControlProblem:
     x_upper = [1.02 * Ef, max(Ef, 1.5 * m.hf_ft), 0.5 * math.pi, W0, math.inf]
 
     names = VEHICLE_PARAMETERS
-    values = tuple(float(_get(case, n)) for n in names)
+    values = tuple(float(get_dotted(case, n)) for n in names)
 
     def dynamics(x, u, p):
         return with_parameters(case, names, [p[i] for i in range(len(names))]).eom.rhs(x, u[0])

@@ -24,7 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..config.case import Case
+from ..config.case import Case, get_dotted
 from ..config.loader import case_with, load_case
 from ..io import atomic_write_text, json_safe
 from ..problem.ascent import VEHICLE_PARAMETERS
@@ -73,7 +73,7 @@ def _task_walk(start: Solution, target: Case) -> tuple[Solution, list[dict]]:
 def _task_fd(start: Solution, key: str, step: float) -> tuple[float, float, str]:
     """Central difference of W(tf) (lb) in parameter ``key``: (dW/dp, h, statuses)."""
     case = start.case
-    p0 = _get(case, key)
+    p0 = float(get_dotted(case, key))
     h = step * abs(p0) if p0 != 0 else step
     out = []
     for sign in (+1.0, -1.0):
@@ -142,13 +142,6 @@ def _trade_point(s: Solution, limit: float | None, q_unc: float) -> dict:
     return {"heat_load_limit_BTU_ft2": limit, "heat_load_BTU_ft2": sm["heat_load_BTU_ft2"],
             "fraction_of_unconstrained": (limit or q_unc) / q_unc, "W_ratio": sm["W_ratio"],
             "tf_s": sm["tf_s"], "status": sm["status"]}
-
-
-def _get(case: Case, dotted: str) -> float:
-    obj: Any = case
-    for part in dotted.split("."):
-        obj = getattr(obj, part)
-    return float(obj)
 
 
 # ---------------------------------------------------------------------------
@@ -278,7 +271,7 @@ def _adjoint_table(sol: Solution, fd: dict[str, tuple]) -> dict[str, dict]:
     for key in VEHICLE_PARAMETERS:
         adj = -W0 * sol.parameter_sensitivity.get(key, math.nan)
         fd_val, h, statuses = fd.get(key, (math.nan, math.nan, ""))
-        p0 = _get(sol.case, key)
+        p0 = float(get_dotted(sol.case, key))
         table[key] = {
             "value": p0,
             "dW_dp_adjoint": adj,

@@ -451,11 +451,11 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
 
 def _origin(spec: SweepSpec) -> np.ndarray:
     """The base case in the sweep's normalised coordinates (clipped to the ranges)."""
-    from .spec import getattr_dotted
+    from ...config.case import get_dotted
 
     out = []
     for p in spec.parameters:
-        v = getattr_dotted(spec.base, p.key)
+        v = get_dotted(spec.base, p.key)
         try:
             u = p.to_unit(v) if v is not None else 0.5
         except (TypeError, ValueError):

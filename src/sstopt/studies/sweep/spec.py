@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from ...config.case import Case
+from ...config.case import Case, get_dotted
 from ...config.loader import (
     CONFIG_KEYS,
     ConfigError,
@@ -502,7 +502,7 @@ def _parameter(key: str, rng: Mapping[str, Any], base: Case, sampling: Sampling,
             case = case_with(base, {key: v})
         except ConfigError as exc:
             raise fail(f"{pkey}.{what}", str(exc)) from None
-        return getattr_dotted(case, key)
+        return get_dotted(case, key)
 
     if "values" in rng:
         others = [k for k in ("min", "max", "rel", "levels", "scale") if k in rng]
@@ -530,7 +530,7 @@ def _parameter(key: str, rng: Mapping[str, Any], base: Case, sampling: Sampling,
         if not _is_number(rel) or not 0 < rel < 1:
             raise fail(f"{pkey}.rel", f"= {rel!r} must be a fraction in (0, 1) "
                                       f"(the range is base value * (1 -+ rel))")
-        b = getattr_dotted(base, key)
+        b = get_dotted(base, key)
         if b is None or b == 0:
             raise fail(f"{pkey}.rel", f"needs a non-zero base value ({key} is "
                                       f"{'absent' if b is None else 0} in the base case)")
@@ -564,13 +564,6 @@ def _parameter(key: str, rng: Mapping[str, Any], base: Case, sampling: Sampling,
         raise fail(f"{pkey}.levels", f"is only used by grid sampling; {sampling.method} draws "
                                      f"sampling.n points: remove it")
     return Parameter(key, lo=float(lo), hi=float(hi), levels=levels, scale=scale)
-
-
-def getattr_dotted(obj: Any, key: str) -> Any:
-    """``getattr`` along a dotted key (``case.vehicle.aero.CD0``)."""
-    for part in key.split("."):
-        obj = getattr(obj, part)
-    return obj
 
 
 # ---------------------------------------------------------------------------
