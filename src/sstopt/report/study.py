@@ -93,29 +93,19 @@ def write_figures(out: Path, solutions: Mapping[str, Mapping[str, Solution]],
                   base: Mapping[str, Solution], results: Mapping[str, Any],
                   indirect: Mapping[str, Solution]) -> list[Path]:
     """Figures 2-13 of the study into ``out``; returns the paths written."""
+    from .adjoints import fig06_adjoints
     from .trajectory import trajectory_figures
 
     cases = {CFG_LABELS[cfg]: sol.case for cfg, sol in solutions["unconstrained"].items()}
     paths = list(model_figures(cases, out).values())
     overlay = {HEAT_LABELS[h]: base[h] for h in base}
     paths += trajectory_figures(overlay, out)
-    try:
-        from .adjoints import fig06_adjoints
-    except ImportError:
-        fig06_adjoints = None
-    if fig06_adjoints is not None:
-        src = {HEAT_LABELS[h]: (indirect.get(h) or base[h]) for h in base}
-        paths.append(_call_fig06(fig06_adjoints, src, out / "fig06_adjoints.png"))
+    # the indirect solutions' adjoints where the polish succeeded, else the direct estimates
+    adj = {HEAT_LABELS[h]: (indirect.get(h) or base[h]) for h in base}
+    paths.append(fig06_adjoints(adj, out / "fig06_adjoints.png"))
     paths.append(fig12_carpet(results["carpet"], out / "fig12_carpet.png"))
     paths.append(fig13_heat_trade(results["heat_trade"], out / "fig13_heat_trade.png"))
     return sorted(paths, key=lambda p: p.name)
-
-
-def _call_fig06(fn, sols: Mapping[str, Solution], path: Path) -> Path:
-    try:
-        return fn(sols, path)
-    except (TypeError, AttributeError, KeyError):
-        return fn(next(iter(sols.values())), path)
 
 
 # ---------------------------------------------------------------------------

@@ -6,7 +6,6 @@ themselves are scheduled by :mod:`sstopt.studies.reproduce`.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -134,10 +133,3 @@ def efficiency_sensitivities(tables: Mapping[str, Mapping[str, Mapping[str, floa
         out[heat] = {key: 100.0 * (table[cfg]["dEdWf"] / base - 1.0) / pct[cfg]
                      for cfg, (key, _) in IMPROVES.items()}
     return out
-
-
-def relative_difference(value: float, seed: float) -> float:
-    """``(value - seed) / seed``, NaN when the seed value is 0 or missing."""
-    if seed is None or seed == 0 or value is None or not math.isfinite(value):
-        return math.nan
-    return (value - seed) / seed

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ..config.case import Case, get_dotted
-from ..config.loader import case_with, load_case
+from ..config.loader import case_with
 from ..io import atomic_write_text, json_safe
 from ..problem.ascent import VEHICLE_PARAMETERS
 from ..solution import Solution
@@ -207,7 +207,7 @@ def reproduce(out_dir: str | Path, jobs: int = 1, progress: bool = True,
             fd[lab[1]][lab[2]] = res
 
     # 3. indirect polish (the seed's method) -------------------------------------
-    indirect = stage("indirect", lambda: _indirect_stage(base, progress))
+    indirect = stage("indirect", lambda: _indirect_stage(base))
 
     # Tables ---------------------------------------------------------------------
     t1 = table1()
@@ -285,7 +285,7 @@ def _adjoint_table(sol: Solution, fd: dict[str, tuple]) -> dict[str, dict]:
     return table
 
 
-def _indirect_stage(base: dict[str, Solution], progress: bool) -> dict:
+def _indirect_stage(base: dict[str, Solution]) -> dict:
     """The seed's method on both baselines: polish, and the lambda_Q = 0 search (A.2).
 
     The search starts from the heat-limited optimum (C_Q = 66.56) and moves
@@ -322,4 +322,4 @@ def _indirect_stage(base: dict[str, Solution], progress: bool) -> dict:
     return out
 
 
-__all__ = ["reproduce", "load_case"]
+__all__ = ["reproduce"]
