@@ -12,6 +12,7 @@ from sstopt.config.loader import case_with, load_case
 from sstopt.problem import ProblemInfeasible, ascent_problem, energy_state_guess
 from sstopt.problem.ascent import (
     VEHICLE_PARAMETERS,
+    _quasi_steady_alpha,
     check_can_accelerate,
     reference_energy_ft,
     with_parameters,
@@ -69,6 +70,22 @@ def test_energy_state_guess_is_a_plausible_ascent():
     assert g.x[1, 0] == 0.0 and g.x[1, -1] == pytest.approx(200_000.0)
     assert np.all(np.diff(g.x[3]) <= 0) and 0.4 < g.x[3, -1] / 3e5 < 0.8
     assert g.x[1].min() < 0.0           # it dives first, as every optimum does
+
+
+def test_quasi_steady_alpha_balances_the_weight():
+    """The bisection on the lift alone against the complete model: dgamma/dt = 0 at gamma = 0."""
+    case = load_case("baseline")
+    eom = case.eom
+    E = np.linspace(case.E0_ft, case.Ef_ft, 7)[:, None] * np.ones((1, 5))
+    h = np.minimum(np.linspace(20_000.0, 120_000.0, 5)[None, :], 0.5 * E)
+    W = np.full_like(E, case.vehicle.W0_lb)
+    a = _quasi_steady_alpha(eom, E, h, W, math.radians(-5.0), math.radians(20.0))
+    ok = np.isfinite(a)
+    assert ok.sum() >= 10
+    rates = eom.evaluate([E[ok], h[ok], 0 * E[ok], W[ok], 0 * E[ok]], a[ok]).rates
+    fs = eom.evaluate([E[ok], h[ok], 0 * E[ok], W[ok], 0 * E[ok]], a[ok])
+    # relative to the gravity term g0 W / (W V) = g0 / V
+    assert np.max(np.abs(rates[2]) * fs.V / case.planet.g_fps2) < 1e-9
 
 
 def test_energy_state_guess_meets_a_heat_limit():

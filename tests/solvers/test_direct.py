@@ -15,6 +15,8 @@ from sstopt.config.loader import case_with, load_case
 from sstopt.problem import ascent_problem
 from sstopt.seed import seed_results
 from sstopt.solvers import DirectCollocation, solve
+from sstopt.solvers.collocation import RadauMesh, transcribe
+from sstopt.solvers.direct import NLP_POINTS, _control_at, _control_polynomials
 
 SEED = seed_results()["table2_final_values"]
 
@@ -99,6 +101,44 @@ def test_warm_start_from_a_neighbour_is_quick_and_equal(baseline_solution):
     assert warm.success and cold.success
     assert warm.objective == pytest.approx(cold.objective, abs=2e-6)
     assert warm.iterations < cold.iterations
+
+
+def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_solution):
+    """A solution carries the primal-dual optima of its mesh levels; a warm start on the same
+    NLPs starts IPOPT from them and reaches the cold start's optimum (checks all on)."""
+    s = baseline_solution
+    assert set(s.info[NLP_POINTS]) and all(len(v) == 3 for v in s.info[NLP_POINTS].values())
+    case = case_with(s.case, {"vehicle.aero.CD0": 0.024 * 1.05})
+    warm = DirectCollocation().solve(ascent_problem(case), guess=s)
+    cold = DirectCollocation().solve(ascent_problem(case))
+    assert warm.success and cold.success, warm.message
+    assert [e["start"] for e in warm.info["log"]] == ["primal-dual"] * len(warm.info["log"])
+    assert warm.summary()["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=1e-8)
+    assert warm.checks["minimum_principle"]["passed"] and warm.checks["mesh_converged"]
+    assert "basin" in warm.checks
+    # an InitialGuess carries no multipliers: IPOPT's default start
+    plain = DirectCollocation().solve(ascent_problem(case), guess=s.as_guess())
+    assert plain.success and plain.info["log"][0]["start"] == "cold"
+    assert plain.summary()["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=1e-8)
+
+
+def test_control_polynomials_match_numpy_polyfit(baseline_solution):
+    """The batched Vandermonde solve against numpy.polyfit per interval, and the batched
+    evaluation against the control's own (scalar) evaluation."""
+    s = baseline_solution
+    pr = s.problem.with_scales(None)
+    tr = transcribe(pr, RadauMesh.uniform(10, 5), compile_mode="off")
+    tf, _, u = tr.unpack(tr.pack(s.as_guess()))
+    control, C = _control_polynomials(tr, u, tf)
+    tb = tr.mesh.breakpoints * tf
+    tc = tr.tau_colloc.reshape(10, 5) * tf
+    uc = u.reshape(u.shape[0], 10, 5)
+    for i in range(u.shape[0]):
+        for k in range(10):
+            ref = np.polyfit(tc[k] - tb[k], uc[i, k], 4)
+            assert np.allclose(C[i, k], ref, rtol=1e-9, atol=1e-14)
+    t = np.concatenate([tr.tau_nodes * tf, np.linspace(-1.0, tf + 1.0, 37)])
+    assert np.array_equal(_control_at(control, C, t), np.array([control(v) for v in t]).T)
 
 
 def test_dynamic_pressure_limit_holds_on_the_resimulated_flight(baseline_solution):

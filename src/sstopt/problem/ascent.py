@@ -194,18 +194,23 @@ def _quasi_steady_alpha(eom, E, h, W, alpha_lo, alpha_hi, iterations: int = 40):
     """Angle of attack for level quasi-steady flight (``dgamma/dt = 0`` at ``gamma = 0``).
 
     Vectorised bisection on ``L + T sin(alpha) = W (1 - V^2/(g R) - 2 omega V / g)``;
-    returns NaN where no alpha in the bounds balances the weight.
+    returns NaN where no alpha in the bounds balances the weight.  Only the lift
+    depends on alpha (full throttle): the flight state is evaluated once and each
+    step evaluates the aerodynamic forces alone (the same sums as
+    :meth:`~sstopt.models.eom.EnergyStateEOM.evaluate`, so the same answer, at a
+    seventh of the cost).
     """
     g = eom.planet.g_fps2
     V = eom.speed(E, h)
     need = W * (1.0 - V**2 / (g * (eom.planet.R_e_ft + h)) - 2.0 * eom.planet.omega_rad_s * V / g)
-
-    def excess(a):
-        fs = eom.evaluate([E, h, 0.0 * E, W, 0.0 * E], a)
-        return fs.L + fs.T * np.sin(a + eom.vehicle.propulsion.thrust_axis_rad) - need
-
     lo = np.full(np.shape(E), alpha_lo)
     hi = np.full(np.shape(E), alpha_hi)
+    fs = eom.evaluate([E, h, 0.0 * E, W, 0.0 * E], lo)
+    eps = eom.vehicle.propulsion.thrust_axis_rad
+
+    def excess(a):
+        return eom.vehicle.aero.forces(fs.q, a, fs.mach)[0] + fs.T * np.sin(a + eps) - need
+
     f_lo, f_hi = excess(lo), excess(hi)
     ok = (f_lo <= 0.0) & (f_hi >= 0.0)
     for _ in range(iterations):
@@ -248,23 +253,24 @@ def energy_state_guess(case: Case, n_energy: int = 80, heat_weight: float | None
     eom = case.eom
     W0 = case.vehicle.W0_lb
     check_reachable(case)
+    grid = _energy_grid(case, n_energy)
     if (heat_weight is None and case.C_Q is not None
-            and _energy_path(case, n_energy, 0.0)[4][-1] > case.C_Q):
+            and _energy_path(case, n_energy, 0.0, grid=grid)[4][-1] > case.C_Q):
         # Heat weight (lb of fuel per unit Q) that brings the path's heat load to
         # the limit: bracket geometrically, then bisect in log space.
         lo, hi = 0.0, 100.0
         for _ in range(20):
-            if _energy_path(case, n_energy, hi)[4][-1] <= case.C_Q:
+            if _energy_path(case, n_energy, hi, grid=grid)[4][-1] <= case.C_Q:
                 break
             lo, hi = hi, hi * 4.0
         for _ in range(12):
             mid = math.sqrt(lo * hi) if lo > 0 else 0.5 * hi
-            if _energy_path(case, n_energy, mid)[4][-1] > case.C_Q:
+            if _energy_path(case, n_energy, mid, grid=grid)[4][-1] > case.C_Q:
                 lo = mid
             else:
                 hi = mid
         heat_weight = hi
-    t, E, h, W, Q, alpha = _energy_path(case, n_energy, heat_weight or 0.0)
+    t, E, h, W, Q, alpha = _energy_path(case, n_energy, heat_weight or 0.0, grid=grid)
     # Blend into the boundary altitudes over the first and last 10 % of the path.
     s = (E - E[0]) / (E[-1] - E[0])
     w_start = np.clip(1.0 - s / 0.1, 0.0, 1.0) ** 2
@@ -322,12 +328,13 @@ def check_can_accelerate(case: Case, n_h: int = 200, n_alpha: int = 61) -> float
     return best
 
 
-def _energy_path(case: Case, n_energy: int, heat_weight: float, n_h: int = 200):
-    """The minimum-``dWf/dE`` (+ weighted heat) altitude schedule over the energy grid.
+def _energy_grid(case: Case, n_energy: int, n_h: int = 200):
+    """The quasi-steady flight states over the energy grid and ``n_h`` altitudes per level.
 
-    The weight used for the quasi-steady balance falls linearly with energy
-    from ``W0`` to 60 % of it (the order of every configuration's final
-    weight); the actual weight history then follows by quadrature.
+    Independent of the heat weight, so that the bisection on it in
+    :func:`energy_state_guess` evaluates the model once.  The weight used for
+    the quasi-steady balance falls linearly with energy from ``W0`` to 60 % of
+    it (the order of every configuration's final weight).
     """
     m = case.mission
     eom = case.eom
@@ -348,6 +355,17 @@ def _energy_path(case: Case, n_energy: int, heat_weight: float, n_h: int = 200):
     ok = np.isfinite(a) & (Edot > 0.0)
     if m.q_max_psf is not None:
         ok &= fs.q <= m.q_max_psf
+    return E, H, a, fs, Edot, ok
+
+
+def _energy_path(case: Case, n_energy: int, heat_weight: float, n_h: int = 200, grid=None):
+    """The minimum-``dWf/dE`` (+ weighted heat) altitude schedule over the energy grid.
+
+    ``grid`` is :func:`_energy_grid`'s answer (computed when None); the actual
+    weight history follows by quadrature along the path.
+    """
+    W0 = case.vehicle.W0_lb
+    E, H, a, fs, Edot, ok = grid if grid is not None else _energy_grid(case, n_energy, n_h)
     cost = np.where(ok, (fs.Wf + heat_weight * fs.heat_rate) / np.where(ok, Edot, 1.0), np.inf)
     j = np.argmin(cost, axis=1)
     none = ~np.isfinite(cost[np.arange(n_energy), j])

@@ -31,6 +31,25 @@ from . import compiled
 #: IPOPT return statuses that mean a local optimum was found.
 IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
+#: IPOPT options added to :func:`_ipopt_options` by the start of a solve
+#: (:meth:`Transcription.solve`).  From an optimum of the same NLP (at other
+#: parameters or bounds) with its multipliers, "primal-dual" is IPOPT's
+#: ``warm_start_init_point`` with the barrier starting near the converged one
+#: and almost no push off the bounds.  Measured on the warm start of
+#: benchmarks/bench_direct.py (C_D0 +5 %, CPU, medians of 9): the 12- and
+#: 20-interval levels take 5 and 5 iterations (8 and 11 ms) instead of 9 and 8
+#: (13 and 22 ms) from the primal point alone; the optima agree to 1e-13.  A
+#: monotone barrier needs more iterations; a small barrier and bound push from a
+#: primal point alone saves an iteration or two but can leave the basin (see
+#: :meth:`sstopt.solvers.direct.DirectCollocation._solve_level`).
+START_OPTIONS: dict[str, dict[str, Any]] = {
+    "primal-dual": {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-9,
+                    "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_bound_frac": 1e-9,
+                    "ipopt.warm_start_mult_bound_push": 1e-9,
+                    "ipopt.warm_start_slack_bound_push": 1e-9,
+                    "ipopt.warm_start_slack_bound_frac": 1e-9},
+}
+
 
 @dataclass(frozen=True)
 class RadauMesh:
@@ -155,6 +174,7 @@ class Transcription:
     build_s: float
     stats: dict = field(default_factory=dict)
     g_boundary: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    key: Any = None            # the cache key (None: not cached); equal keys, equal NLPs
 
     # ---- layout helpers ---------------------------------------------------
     @property
@@ -250,17 +270,24 @@ class Transcription:
         us = np.asarray(pr.u_scale, float)[:, None]
         return float(w[self.idx_tf] * pr.tf_guess), w[self.idx_x] * xs, w[self.idx_u] * us
 
-    def solve(self, w0: np.ndarray, parameters=None) -> NLPResult:
+    def solve(self, w0: np.ndarray, parameters=None, *, start: str = "cold",
+              lam_w0: np.ndarray | None = None, lam_g0: np.ndarray | None = None) -> NLPResult:
         """Solve the NLP from ``w0`` (clipped into the bounds) at ``parameters``.
 
         ``parameters`` defaults to the problem's own parameter values.
+        ``start`` chooses IPOPT's initialisation (:data:`START_OPTIONS`):
+        ``"cold"`` (IPOPT's default, from the point ``w0``) or ``"primal-dual"``
+        (``w0``, ``lam_w0`` and ``lam_g0`` are an optimum of this same NLP at
+        other parameters or bounds: IPOPT's warm-start initialisation).
         """
         lbx, ubx, lbg, ubg = self.bounds()
         w0 = np.clip(w0, lbx, ubx)
         p = np.asarray(self.problem.parameter_values if parameters is None else parameters,
                        float)
         args = dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
-        solver = self.solver
+        if start == "primal-dual":
+            args.update(lam_x0=lam_w0, lam_g0=lam_g0)
+        solver = self._solver(start)
         t0 = time.perf_counter()
         out = solver(**args)
         elapsed = time.perf_counter() - t0
@@ -280,6 +307,18 @@ class Transcription:
             lam_p=np.asarray(out["lam_p"]).ravel(),
             solve_s=elapsed,
         )
+
+    def _solver(self, start: str):
+        """The IPOPT solver of this NLP with the options of ``start`` (built once per NLP)."""
+        if start == "cold":
+            return self.solver
+        info = self.stats["compile"]
+        variants = self.stats.setdefault("variants", {})
+        key = (start, bool(info.get("compiled")))
+        if key not in variants:
+            opts = {**self.stats["ipopt_options"], **START_OPTIONS[start]}
+            variants[key] = compiled.variant("colloc", self.stats["oracle"], info, opts)
+        return variants[key]
 
     # ---- costates ---------------------------------------------------------
     def costates(self, res: NLPResult) -> np.ndarray:
@@ -389,6 +428,7 @@ def transcribe(problem: OptimalControlProblem, mesh: RadauMesh, *, tol: float = 
     tr = _build(problem, mesh, tol=tol, max_iter=max_iter, print_level=print_level, graph=graph,
                 compile_mode=compile_mode)
     tr.build_s = time.perf_counter() - t0
+    tr.key = key
     if key is not None:
         _CACHE[key] = tr
     return tr
@@ -538,7 +578,8 @@ def _build(pr: OptimalControlProblem, mesh: RadauMesh, *, tol: float, max_iter: 
         problem=pr, mesh=mesh, solver=solver, n_w=n_w, n_g=int(g.shape[0]),
         idx_x=idx_x, idx_u=idx_u, idx_tf=idx_tf, g_cont=g_cont, g_path=g_path,
         n_colloc_rows=n_colloc_rows, build_s=0.0,
-        stats={"terminal_gradient": terminal, "compile": compile_info, "ipopt_options": opts},
+        stats={"terminal_gradient": terminal, "compile": compile_info, "ipopt_options": opts,
+               "oracle": oracle},
         g_boundary=g_boundary,
     )
 

@@ -150,6 +150,21 @@ def nlpsol(name: str, oracle: ca.Function, options: dict, *, mode: str | None = 
     return ca.nlpsol(name, "ipopt", oracle, options), info
 
 
+def variant(name: str, oracle: ca.Function, info: dict, options: dict):
+    """The solver of an NLP already built by :func:`nlpsol` (``info``), with other options.
+
+    Compiled when :func:`nlpsol` found the compiled object (the same key), else symbolic;
+    nothing is compiled or queued.
+    """
+    if info.get("compiled"):
+        so = object_path(info["key"])
+        try:
+            return ca.nlpsol(name, "ipopt", str(so), options)
+        except RuntimeError:     # removed since: stay symbolic
+            pass
+    return ca.nlpsol(name, "ipopt", oracle, options)
+
+
 def upgrade(name: str, info: dict, options: dict):
     """The compiled solver of a queued NLP once its object exists, else None.
 

@@ -22,6 +22,7 @@ otherwise the solver restarts from other guesses, and reports
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -50,6 +51,12 @@ IPOPT_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed",
 #: them).  Other problems get the figure in ``checks`` without a verdict.
 PATH_RESIM_TOL = 1e-7
 
+#: ``Solution.info`` key of the primal-dual optima ``(w, lam_w, lam_g)`` of the NLPs of
+#: the mesh levels of a direct solve, by NLP cache key
+#: (:attr:`~sstopt.solvers.collocation.Transcription.key`): a warm start from the
+#: solution whose mesh levels are the same NLPs starts IPOPT from them.
+NLP_POINTS = "nlp_points"
+
 __all__ = ["DirectCollocation", "DirectOptions", "IPOPT_INFEASIBLE", "linear_guess"]
 
 
@@ -60,6 +67,7 @@ class _Level:
     tr: Transcription
     res: NLPResult
     assessment: Any = None
+    key: Any = None            # cache key of the NLP solved (see NLP_POINTS)
 
     @property
     def J(self) -> float:
@@ -201,14 +209,26 @@ class DirectCollocation:
         meshes = (guess.info.get("meshes") if isinstance(guess, Solution)
                   else getattr(guess, "meshes", None))
         n = meshes[-2] if meshes and len(meshes) > 1 else o.screen_intervals[0]
+        points = guess.info.get(NLP_POINTS) if isinstance(guess, Solution) else None
         cap = _cap(problem, o.coarse_tf_cap * max(problem.tf_guess, float(g.t[-1])))
-        lv, cap = self._solve_level(problem, g, RadauMesh.uniform(n, o.degree), cap, log, "warm")
+        lv, cap = self._solve_level(problem, g, RadauMesh.uniform(n, o.degree), cap, log, "warm",
+                                    points or {})
         if not lv.res.success:
             return self._failed(problem, lv)
-        return self._refine(problem, [lv], cap, log)
+        return self._refine(problem, [lv], cap, log, points or {})
 
-    def _solve_level(self, problem, g, mesh, cap, log, label) -> tuple[_Level, float | None]:
-        """Solve on one mesh; lift the final-time cap while the answer sits on it."""
+    def _solve_level(self, problem, g, mesh, cap, log, label,
+                     points=None) -> tuple[_Level, float | None]:
+        """Solve on one mesh; lift the final-time cap while the answer sits on it.
+
+        ``points`` (a warm start's :data:`NLP_POINTS`) holds the primal-dual optima of
+        the guess's NLPs: when this mesh's NLP is one of them, IPOPT starts from it
+        (``start="primal-dual"``), and from ``g`` with IPOPT's default initialisation if
+        that fails.  (The "primal" initialisation, a small barrier and bound push from
+        ``g``, saves an iteration or two per level but let the 30-interval refinement of
+        tests/solvers/test_basins.py's design 1 jump from the tf = 182 s optimum to the
+        worse one at 371 s: not used.)
+        """
         o = self.options
         while True:
             pr = problem
@@ -218,21 +238,26 @@ class DirectCollocation:
             tr = transcribe(pr, mesh, tol=o.nlp_tol, max_iter=o.max_iter, graph=o.graph,
                             compile_mode=o.compile_mode)
             build = time.perf_counter() - t0
-            res = tr.solve(tr.pack(g))
-            tr = tr.solved(res.w)
-            log.append({"stage": label, "intervals": mesh.intervals, "status": res.return_status,
-                        "iterations": res.iterations, "objective": res.objective,
-                        "build_s": build, "solve_s": res.solve_s, "tf_cap": pr.tf_upper})
-            lv = _Level(tr, res)
+            point = points.get(tr.key) if points and tr.key is not None else None
+            if point is not None:
+                res = tr.solve(point[0], start="primal-dual", lam_w0=point[1], lam_g0=point[2])
+                log.append(_entry(label, mesh, res, build, pr, "primal-dual"))
+                build = 0.0
+            if point is None or not res.success:
+                g = g() if callable(g) else g
+                res = tr.solve(tr.pack(g))
+                log.append(_entry(label, mesh, res, build, pr, "cold"))
+            key, tr = tr.key, tr.solved(res.w)
+            lv = _Level(tr, res, key=key)
             if not res.success or cap is None or cap >= problem.tf_upper:
                 return lv, cap
             if tr.unpack(res.w)[0] < cap * (1.0 - 1e-6):
                 return lv, cap
             # On the cap: not an optimum of the free-time problem.  Lift it.
             cap = min(2.0 * cap, problem.tf_upper)
-            g = _guess_from(tr, res)
+            g, points = _guess_from(tr, res), None
 
-    def _refine(self, problem, levels: list[_Level], cap, log) -> Solution:
+    def _refine(self, problem, levels: list[_Level], cap, log, points=None) -> Solution:
         """Refine the mesh where the error estimate asks, with knots on the switches.
 
         Stops when every interval's estimated error is within the tolerance
@@ -272,8 +297,8 @@ class DirectCollocation:
             if mesh.intervals == a.tr.mesh.intervals and not mesh.free_knots:
                 # accurate already, but too coarse or unconfirmed: a second, finer mesh
                 mesh = a.tr.mesh.refined()
-            g = _guess_from(a.tr, lv.res)
-            nxt, cap = self._solve_level(problem, g, mesh, cap, log, "refine")
+            g = functools.partial(_guess_from, a.tr, lv.res)    # needed without a point only
+            nxt, cap = self._solve_level(problem, g, mesh, cap, log, "refine", points)
             if not nxt.res.success:
                 stop = (f"IPOPT stopped with {nxt.res.return_status} on the refined mesh of "
                         f"{mesh.intervals} intervals")
@@ -296,6 +321,8 @@ class DirectCollocation:
             f"minimum principle violated by at most "
             f"{sol.checks['minimum_principle']['worst']:.1e}."))
         sol.status, sol.message = v.status, v.message
+        sol.info[NLP_POINTS] = {lv.key: (lv.res.w, lv.res.lam_w, lv.res.lam_g)
+                                for lv in levels if lv.key is not None}
         return sol
 
     def _verify(self, problem, levels: list[_Level], stop: str = "") -> tuple[Solution, list]:
@@ -349,6 +376,13 @@ class DirectCollocation:
                            f"a neighbouring solution or raise solver.max_iter.")
         sol.checks["nlp_status"] = res.return_status
         return sol
+
+
+def _entry(label: str, mesh: RadauMesh, res: NLPResult, build: float, pr, start: str) -> dict:
+    """The log entry of one NLP solve."""
+    return {"stage": label, "intervals": mesh.intervals, "status": res.return_status,
+            "iterations": res.iterations, "objective": res.objective, "build_s": build,
+            "solve_s": res.solve_s, "tf_cap": pr.tf_upper, "start": start}
 
 
 def _cap(problem: OptimalControlProblem, cap: float) -> float | None:
@@ -412,36 +446,55 @@ def _unique_nodes(tr: Transcription) -> np.ndarray:
 
 
 def _control_polynomials(tr: Transcription, u: np.ndarray, tf: float):
-    """Per-interval Lagrange polynomials through the Radau control values: ``u(t)``."""
+    """Per-interval Lagrange polynomials through the Radau control values: ``u(t)``.
+
+    Returns the control and its coefficients (n_u, K, d), highest power first in
+    ``t - t_k``: every interval's Vandermonde system solved at once, columns scaled
+    as ``numpy.polyfit`` scales them (``d`` points, degree ``d - 1``: interpolation).
+    """
     d, K = tr.mesh.degree, tr.mesh.intervals
     tb = tr.mesh.breakpoints * tf
     tc = tr.tau_colloc.reshape(K, d) * tf
     uc = u.reshape(u.shape[0], K, d)
-    coefs = tuple(tuple(tuple(float(c) for c in np.polyfit(tc[k] - tb[k], uc[i, k], d - 1))
-                        for k in range(K)) for i in range(u.shape[0]))
+    V = (tc - tb[:-1, None])[:, :, None] ** np.arange(d - 1, -1, -1)[None, None, :]
+    scale = np.sqrt((V * V).sum(axis=1))                       # (K, d) column norms
+    coef = np.linalg.solve(V / scale[:, None, :], uc.transpose(1, 2, 0))   # (K, d, n_u)
+    C = (coef / scale[:, :, None]).transpose(2, 0, 1)          # (n_u, K, d)
     pr = tr.problem
-    control = PiecewisePolynomialControl(tuple(float(v) for v in tb[:-1]), coefs,
+    control = PiecewisePolynomialControl(tuple(float(v) for v in tb[:-1]),
+                                         tuple(tuple(tuple(row) for row in ci.tolist())
+                                               for ci in C),
                                          tuple(map(float, pr.u_lower)),
                                          tuple(map(float, pr.u_upper)))
-    return control
+    return control, C
+
+
+def _control_at(control: PiecewisePolynomialControl, C: np.ndarray, t: np.ndarray):
+    """``control(t)`` at every time of ``t`` at once (the same interval choice and Horner sums)."""
+    starts = np.asarray(control.starts)
+    k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, starts.size - 1)
+    s = t - starts[k]
+    acc = np.zeros((C.shape[0], t.size))
+    for j in range(C.shape[2]):
+        acc = acc * s + C[:, k, j]
+    return np.clip(acc, np.asarray(control.lower)[:, None], np.asarray(control.upper)[:, None])
 
 
 def _guess_from(tr: Transcription, res: NLPResult) -> InitialGuess:
     tf, x, u = tr.unpack(res.w)
     keep = _unique_nodes(tr)
-    control = _control_polynomials(tr, u, tf)
+    control, C = _control_polynomials(tr, u, tf)
     t = tr.tau_nodes[keep] * tf
-    uu = np.array([control(ti) for ti in t]).T
-    return InitialGuess(t=t, x=x[:, keep], u=uu)
+    return InitialGuess(t=t, x=x[:, keep], u=_control_at(control, C, t))
 
 
 def _solution(tr: Transcription, res: NLPResult, method: str) -> Solution:
     pr = tr.problem
     tf, x, u = tr.unpack(res.w)
     keep = _unique_nodes(tr)
-    control = _control_polynomials(tr, u, tf)
+    control, C = _control_polynomials(tr, u, tf)
     t = tr.tau_nodes[keep] * tf
-    uu = np.array([control(ti) for ti in t]).T
+    uu = _control_at(control, C, t)
     lam = tr.costates(res)[:, keep]
     sens = dict(zip(pr.parameter_names, (float(v) for v in -res.lam_p), strict=True))
     sol = Solution(problem=pr, method=method, status=Status.NOT_CONVERGED, message="", t=t,

@@ -110,7 +110,7 @@ def interval_errors(tr: Transcription, w: np.ndarray) -> MeshError:
     hi = np.asarray(pr.u_upper, float)[:, None, None]
     Uc = np.clip(Uc, lo, hi)
     n = K * (d + 1)
-    fun = _dynamics_function(pr).map(n)
+    fun = _dynamics_function(pr)              # on n columns: evaluated column by column
     F = np.asarray(fun(Xc.reshape(pr.n_x, n), Uc.reshape(pr.n_u, n),
                        np.asarray(pr.parameter_values, float))).reshape(pr.n_x, K, d + 1)
     h = np.asarray(tr.mesh.fractions, float)[None, :, None] * tf
