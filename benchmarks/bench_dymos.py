@@ -22,6 +22,17 @@ The Dymos side
     L-BFGS Hessian (OpenMDAO computes no second derivatives; this is what
     ``pyOptSparseDriver(optimizer="IPOPT")`` does too).  When pyOptSparse is
     importable it is used instead (``--driver pyoptsparse``).
+Accuracy
+    Both answers are re-simulated with an explicit integrator: sstopt's by its
+    own checks (arc by arc, CVODES; ``resim_max_scaled_error``), Dymos's here,
+    segment by segment with ``solve_ivp`` (DOP853) from its node states and
+    control polynomials (``resim_segment_max_scaled_error``, and the W(tf)/W0
+    the true ODE gives along its path).  Errors are in the problem's state
+    scales (W scale = W0, so an error of 1e-4 is 1e-4 in W(tf)/W0).  The verdict
+    compares the two optima: "better", or "equal within Dymos's re-simulation
+    error" when Dymos's W(tf)/W0 is higher by less than its own error.
+    Finer Dymos meshes (20x5, 30x3, 40x3) were tried: IPOPT with the L-BFGS
+    Hessian hit its iteration limit or ended far from the optimum (t_f 1200-1400 s).
 The sstopt side
     ``sstopt solve --json`` (method auto: direct collocation, mesh refinement,
     re-simulation and certificate checks, indirect polish).
@@ -152,25 +163,66 @@ def run_dymos(heat: bool, segments: int, order: int, driver: str) -> dict:
     t_opt = time.perf_counter() - t0
     Wf = float(p.get_val("traj.ascent.states:W")[-1, 0])
     tf = float(p.get_val("traj.ascent.t_duration")[0])
-    # Re-simulate Dymos's control (piecewise linear through its nodes) with solve_ivp:
-    # how well its discrete answer satisfies the ODE (the mesh error of 20 x 3 segments).
-    from scipy.integrate import solve_ivp
-
+    # Re-simulate Dymos's answer segment by segment with solve_ivp: each segment from
+    # Dymos's state at its first node, with its control polynomial (degree ``order``
+    # through the segment's nodes).  The largest scaled miss at the segment ends is
+    # the mesh error of the transcription; the fuel burned along the re-simulated
+    # segments gives the W(tf)/W0 the true ODE yields along Dymos's path.
+    p.run_model()        # the driver ran only what the optimizer needs: refresh the timeseries
     ts = p.get_val("traj.ascent.timeseries.time")[:, 0]
     al = p.get_val("traj.ascent.timeseries.alpha")[:, 0]
-    keep = np.concatenate([[True], np.diff(ts) > 0])
-    sim = solve_ivp(lambda t, x: pr.numeric_dynamics(x, [np.interp(t, ts[keep], al[keep])]),
-                    (0.0, tf), np.asarray(pr.x0, float), method="DOP853", rtol=1e-10,
-                    atol=1e-10 * np.asarray(pr.x_scale))
-    miss = {names[i]: float((sim.y[i, -1] - v) / pr.x_scale[i])
-            for i, v in pr.final_equalities.items()}
+    X = np.column_stack([p.get_val(f"traj.ascent.timeseries.{s}")[:, 0] for s in names])
+    seg_err, W_resim = segment_resimulation(pr, ts, X, al, tx.grid_data.segment_indices, W)
     return {"program": "dymos", "success": bool(ok), "W_ratio": Wf / case.vehicle.W0_lb,
-            "resim_final_miss_scaled": miss,
+            "resim_segment_max_scaled_error": seg_err,
+            "W_ratio_resimulated": W_resim / case.vehicle.W0_lb,
             "tf_s": tf, "setup_s": t_setup, "optimize_s": t_opt, "W_index": W,
             "driver": driver, "transcription": f"Radau {segments}x{order}",
             "message": getattr(p.driver, "message", ""),
             "evaluations": getattr(p.driver, "ipopt_iterations", None),
             "design_vars": getattr(p.driver, "design_vars", None)}
+
+
+def segment_resimulation(pr, ts, X, alpha, segments, W: int) -> tuple[float, float]:
+    """Re-integrate each collocation segment of a solution with ``solve_ivp``.
+
+    Parameters
+    ----------
+    pr : OptimalControlProblem
+        The ascent problem (its ``numeric_dynamics``, ``x_scale``).
+    ts, X, alpha : ndarray
+        Node times (s), states (one row per node) and angle of attack (rad).
+    segments : ndarray of shape (n_seg, 2)
+        First and one-past-last node index of each segment.
+    W : int
+        Index of the weight state.
+
+    Returns
+    -------
+    max_error : float
+        Largest miss at a segment end, in state scales.
+    W_final : float
+        Initial weight plus the weight change of every re-simulated segment (lb).
+    """
+    import numpy as np
+    from scipy.integrate import solve_ivp
+
+    scale = np.asarray(pr.x_scale, float)
+    worst, w_final = 0.0, float(X[0, W])
+    for a, b in segments:
+        t = ts[a:b]
+        if t[-1] <= t[0]:
+            continue
+        tau = (t - t[0]) / (t[-1] - t[0])
+        coef = np.polyfit(tau, alpha[a:b], b - a - 1)
+        span = t[-1] - t[0]
+        sim = solve_ivp(lambda tt, x, c=coef, t0=t[0], d=span:
+                        pr.numeric_dynamics(x, [np.polyval(c, (tt - t0) / d)]),
+                        (t[0], t[-1]), X[a], method="DOP853", rtol=1e-11, atol=1e-12 * scale)
+        end = sim.y[:, -1]
+        worst = max(worst, float(np.max(np.abs(end - X[b - 1]) / scale)))
+        w_final += float(end[W] - X[a, W])
+    return worst, w_final
 
 
 def _cyipopt_driver_class():
@@ -325,9 +377,12 @@ def _one(program: str, heat: bool, args) -> dict:
         return {"program": program, "wall_s": wall, "success": False, "W_ratio": float("nan"),
                 "error": (out.stderr or out.stdout)[-400:]}
     if program == "sstopt":
+        checks = data.get("checks", {})
         data = {"program": "sstopt", "success": data.get("status") == "optimal",
                 "W_ratio": data.get("W_ratio"), "tf_s": data.get("tf_s"),
-                "status": data.get("status")}
+                "status": data.get("status"),
+                "resim_max_scaled_error": max(checks.get("resim_max_scaled_error", float("nan")),
+                                              checks.get("resim_path_max_scaled_error", 0.0))}
     data["wall_s"] = wall
     return data
 
@@ -363,7 +418,7 @@ def main() -> None:
     report = {"runs": args.runs, "transcription": f"Radau {args.segments}x{args.order}",
               "driver": args.driver, "cases": {}}
     print(f"{'case':14s} {'program':8s} {'median s':>9s} {'min s':>7s} {'max s':>7s} "
-          f"{'W(tf)/W0':>13s}  status")
+          f"{'W(tf)/W0':>13s} {'resim err':>9s}  status")
     for heat in cases:
         runs: dict[str, list[dict]] = {"sstopt": [], "dymos": []}
         for _ in range(args.runs):
@@ -377,13 +432,22 @@ def main() -> None:
             entry[prog] = {"median_wall_s": statistics.median(walls), "walls_s": walls,
                            "W_ratio": Ws[-1], "success": [r["success"] for r in rs],
                            "last": rs[-1]}
+            last = rs[-1]
+            err = last.get("resim_max_scaled_error", last.get("resim_segment_max_scaled_error"))
+            entry[prog]["resim_max_scaled_error"] = err
             print(f"{label:14s} {prog:8s} {statistics.median(walls):9.2f} {min(walls):7.2f} "
-                  f"{max(walls):7.2f} {Ws[-1]:13.9f}  "
+                  f"{max(walls):7.2f} {Ws[-1]:13.9f} {err or float('nan'):9.1e}  "
                   f"{'ok' if all(r['success'] for r in rs) else 'FAILED'}")
         entry["speedup"] = entry["dymos"]["median_wall_s"] / entry["sstopt"]["median_wall_s"]
         entry["W_ratio_difference"] = entry["sstopt"]["W_ratio"] - entry["dymos"]["W_ratio"]
+        d_err = entry["dymos"]["resim_max_scaled_error"] or float("nan")
+        verdict = ("better" if entry["W_ratio_difference"] > 0 else
+                   "equal within Dymos's re-simulation error"
+                   if -entry["W_ratio_difference"] <= d_err else "WORSE")
+        entry["optimum"] = verdict
         print(f"{label:14s} sstopt is {entry['speedup']:.1f}x faster; W(tf)/W0 sstopt - dymos = "
-              f"{entry['W_ratio_difference']:+.2e}")
+              f"{entry['W_ratio_difference']:+.2e} ({verdict}); Dymos re-simulated W(tf)/W0 "
+              f"{entry['dymos']['last'].get('W_ratio_resimulated', float('nan')):.9f}")
         report["cases"][label] = entry
     print(f"load average {os.getloadavg()[0]:.2f} (timings are only comparable on an idle "
           f"machine; the pairs A B A B share its load)")
