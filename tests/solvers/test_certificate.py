@@ -5,8 +5,9 @@ References:
   (D. E. Kirk, Optimal Control Theory, 1970, sec. 5.4; derived in
   :func:`sstopt.problem.library.nonsmooth.double_integrator_solution`), checked here
   against an independent ``solve_ivp`` integration of the bang-bang control;
-- catalyst mixing: the COPS 3.0 optimum -4.80556e-2 (Dolan, Moré & Munson,
-  ANL/MCS-TM-273, 2004), :data:`sstopt.problem.library.nonsmooth.CATALYST_MIXING_OPTIMUM`.
+- catalyst mixing: -4.80556e-2, the h -> 0 limit of the COPS 3.0 discretised optima
+  (Dolan, Moré & Munson, ANL/MCS-TM-273, 2004; the evidence is at
+  :data:`sstopt.problem.library.nonsmooth.CATALYST_MIXING_OPTIMUM`).
 """
 
 from __future__ import annotations

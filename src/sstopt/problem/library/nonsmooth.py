@@ -19,11 +19,16 @@ import numpy as np
 
 from ..ocp import InitialGuess, OptimalControlProblem
 
-#: Optimal objective ``-1 + x1(1) + x2(1)`` of the catalyst mixing problem, as
-#: published in COPS 3.0 (E. D. Dolan, J. J. Moré, T. S. Munson, "Benchmarking
+#: Optimal objective ``-1 + x1(1) + x2(1)`` of the (continuous) catalyst mixing
+#: problem.  COPS 3.0 (E. D. Dolan, J. J. Moré, T. S. Munson, "Benchmarking
 #: optimization software with COPS 3.0", Argonne National Laboratory report
-#: ANL/MCS-TM-273, 2004, catalyst mixing problem; the same value is the reference
-#: of the ExaModels.jl COPS tests, catmix with nh = 100).  Six significant digits.
+#: ANL/MCS-TM-273, 2004, problem "catmix") lists the optima of its collocation
+#: discretisations: -0.0480693911, -0.0480591228, -0.0480565180 and -0.0480558393
+#: for nh = 100, 200, 400 and 800 intervals (as quoted by public COPS verification
+#: scripts).  Their differences shrink by 3.9 and 3.8 per halving of h (second
+#: order), and Richardson extrapolation to h -> 0 gives -0.04805561, which rounds to
+#: the six significant digits below.  (An earlier comment here said that the nh =
+#: 100 instance has this value; it has -0.0480694, 1.4e-5 lower.)
 CATALYST_MIXING_OPTIMUM = -4.80556e-2
 
 
