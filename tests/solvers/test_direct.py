@@ -122,9 +122,9 @@ def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_soluti
     assert plain.summary()["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=1e-8)
 
 
-def test_control_polynomials_match_numpy_polyfit(baseline_solution):
-    """The batched Vandermonde solve against numpy.polyfit per interval, and the batched
-    evaluation against the control's own (scalar) evaluation."""
+def test_control_polynomials_interpolate_and_evaluate_at_once(baseline_solution):
+    """The polynomials against numpy.polyfit per interval, and the batched evaluation
+    against the control's own (scalar) evaluation, bit for bit."""
     s = baseline_solution
     pr = s.problem.with_scales(None)
     tr = transcribe(pr, RadauMesh.uniform(10, 5), compile_mode="off")

@@ -449,17 +449,17 @@ def _control_polynomials(tr: Transcription, u: np.ndarray, tf: float):
     """Per-interval Lagrange polynomials through the Radau control values: ``u(t)``.
 
     Returns the control and its coefficients (n_u, K, d), highest power first in
-    ``t - t_k``: every interval's Vandermonde system solved at once, columns scaled
-    as ``numpy.polyfit`` scales them (``d`` points, degree ``d - 1``: interpolation).
+    ``t - t_k``.  (``numpy.polyfit`` per interval: a batched Vandermonde solve is 1 ms
+    faster per solve but moves the coefficients by 1e-16, which moves the next mesh
+    level's start and the optimum by 1e-12, and a one-pass re-simulation across the
+    control's jumps, tests/test_solution.py, by 2e-5: kept bitwise as it was.)
     """
     d, K = tr.mesh.degree, tr.mesh.intervals
     tb = tr.mesh.breakpoints * tf
     tc = tr.tau_colloc.reshape(K, d) * tf
     uc = u.reshape(u.shape[0], K, d)
-    V = (tc - tb[:-1, None])[:, :, None] ** np.arange(d - 1, -1, -1)[None, None, :]
-    scale = np.sqrt((V * V).sum(axis=1))                       # (K, d) column norms
-    coef = np.linalg.solve(V / scale[:, None, :], uc.transpose(1, 2, 0))   # (K, d, n_u)
-    C = (coef / scale[:, :, None]).transpose(2, 0, 1)          # (n_u, K, d)
+    C = np.array([[np.polyfit(tc[k] - tb[k], uc[i, k], d - 1) for k in range(K)]
+                  for i in range(u.shape[0])]).reshape(u.shape[0], K, d)
     pr = tr.problem
     control = PiecewisePolynomialControl(tuple(float(v) for v in tb[:-1]),
                                          tuple(tuple(tuple(row) for row in ci.tolist())
