@@ -25,6 +25,7 @@ import numpy as np
 from .io import json_safe
 from .problem.ocp import InitialGuess, OptimalControlProblem
 from .problem.simulate import integrate_piecewise
+from .problem.simulate_spline import integrate_spline
 from .status import Status
 
 #: Relative tolerance of the re-simulation in :meth:`Solution.check`.  Its own
@@ -138,7 +139,9 @@ class Solution:
         ``method="auto"`` integrates a piecewise control with CVODES in
         compiled code instead (:func:`sstopt.problem.simulate.integrate_piecewise`,
         10x faster, no Python per step) when ``t_eval`` sits at the same
-        relative positions in every interval (the solution's own nodes do);
+        relative positions in every interval (the solution's own nodes do),
+        and a continuous one (a spline, ``control.continuous``) in one pass
+        (:func:`sstopt.problem.simulate_spline.integrate_spline`);
         ``method="DOP853"`` always uses ``solve_ivp``.
 
         A piecewise control (one polynomial per mesh interval, as the direct
@@ -159,6 +162,10 @@ class Solution:
         # the solution's own initial state when it was free (the problem's when fixed)
         x0 = np.asarray(pr.x0 if pr.x0 is not None else self.x[:, 0], float)
         if method == "auto":
+            if getattr(control, "continuous", False):     # a spline: in one pass
+                fast = integrate_spline(pr, control, x0, self.tf, t_eval, rtol, atol, scale)
+                if fast is not None:
+                    return fast
             fast = integrate_piecewise(pr, control, x0, self.tf, t_eval, rtol, atol, scale)
             if fast is not None:
                 return fast
@@ -414,12 +421,17 @@ class PiecewisePolynomialControl:
         Bounds of each control.  The polynomials through the collocation
         values can overshoot between the points where a control rides a
         bound; the control the vehicle can fly is clipped to them.
+    continuous : bool
+        The pieces join continuously (a spline through many nodes, as the
+        indirect solution's): the re-simulation integrates across them in
+        one pass instead of restarting at every piece.
     """
 
     starts: tuple[float, ...]
     coefficients: tuple[tuple[tuple[float, ...], ...], ...]
     lower: tuple[float, ...] | None = None
     upper: tuple[float, ...] | None = None
+    continuous: bool = False
 
     def __call__(self, t: float) -> np.ndarray:
         """Control values at time ``t`` (s); extrapolates outside the intervals."""

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .ocp import InitialGuess, OptimalControlProblem
 
@@ -69,6 +68,8 @@ def brachistochrone_time(x_f: float, drop: float, g: float) -> float:
     through the end point when ``(phi - sin phi) / (1 - cos phi) = x_f / drop``;
     the time is ``phi sqrt(r / g)``.
     """
+    from scipy.optimize import brentq  # noqa: PLC0415  (0.3 s to import)
+
     ratio = x_f / drop
     phi = brentq(lambda p: (p - math.sin(p)) - ratio * (1.0 - math.cos(p)),
                  1e-6, 2 * math.pi - 1e-9)

@@ -22,13 +22,13 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ...solution import PiecewisePolynomialControl, Solution
 from ...status import Status
 from ..verdict import Failure, verdict
 from .newton import NewtonResult
 from .setup import ShootingSetup
+from .spline import antiderivative_at_knots, cubic_coefficients, integral
 
 __all__ = ["assemble_solution"]
 
@@ -347,15 +347,20 @@ def _bounds_and_paths(setup: ShootingSetup, tr: dict, checks: dict) -> list[Fail
     return problems
 
 
-class ArcControl:
+def arc_spline_control(t: np.ndarray, u: np.ndarray, labels: np.ndarray, lower, upper
+                       ) -> PiecewisePolynomialControl:
     """The control between the integration nodes: a cubic spline on each arc, clipped.
 
     An arc is a maximal run of nodes on which a control is on its lower
-    bound, on its upper bound, or inside.  Each arc gets its own cubic
-    spline (constant on a bound), and the interval between two arcs (the
-    junction, where the control has a kink) is interpolated linearly, so
-    that no spline overshoots across a kink.  A control inside its bounds
-    all along is one cubic spline.
+    bound, on its upper bound, or inside.  Each arc gets its own not-a-knot
+    cubic spline (:mod:`.spline`; constant on a bound), and the interval
+    between two arcs (the junction, where the control has a kink) is
+    interpolated linearly, so that no spline overshoots across a kink.  A
+    control inside its bounds all along is one cubic spline.  The result is
+    one cubic per node interval (a :class:`~sstopt.solution.PiecewisePolynomialControl`
+    clipped to the bounds, marked ``continuous``), which the re-simulation
+    integrates in compiled code in one pass
+    (:func:`~sstopt.problem.simulate_spline.integrate_spline`).
 
     Parameters
     ----------
@@ -368,47 +373,28 @@ class ArcControl:
     lower, upper : ndarray
         Control bounds (n_u).
     """
-
-    def __init__(self, t, u, labels, lower, upper):
-        self.t = np.asarray(t, float)
-        self.u = np.asarray(u, float)
-        self.lower = np.asarray(lower, float)
-        self.upper = np.asarray(upper, float)
-        self.pieces = [self._pieces(row, lab) for row, lab in zip(self.u, labels, strict=True)]
-
-    def _pieces(self, row, lab):
+    t = np.asarray(t, float)
+    u = np.asarray(u, float)
+    coefficients = []
+    for row, lab in zip(u, np.asarray(labels), strict=True):
+        c = np.zeros((4, t.size - 1))
+        # the junctions (and single-node arcs): linear between the node values
+        c[2] = np.diff(row) / np.diff(t)
+        c[3] = row[:-1]
         edges = np.flatnonzero(np.diff(lab)) + 1
-        starts = np.concatenate([[0], edges])
-        ends = np.concatenate([edges, [lab.size]])
-        out = []
-        for a, b in zip(starts, ends, strict=True):
-            fn = (CubicSpline(self.t[a:b], row[a:b]) if b - a >= 2
-                  else (lambda _t, v=float(row[a]): v))
-            out.append((float(self.t[a]), float(self.t[b - 1]), fn))
-        return out
-
-    def __call__(self, tq: float) -> np.ndarray:
-        """Control values at time ``tq`` (s), held at the end values outside ``[t0, tf]``."""
-        tq = min(max(float(tq), float(self.t[0])), float(self.t[-1]))
-        out = np.empty(len(self.pieces))
-        for k, pieces in enumerate(self.pieces):
-            val = None
-            for j, (a, b, fn) in enumerate(pieces):
-                if a <= tq <= b:
-                    val = float(fn(tq))
-                    break
-                if tq < a:          # in the junction between pieces j-1 and j
-                    _a, tb, fb = pieces[j - 1]
-                    ub, ua = float(fb(tb)), float(fn(a))
-                    val = ub + (ua - ub) * (tq - tb) / (a - tb)
-                    break
-            out[k] = float(pieces[-1][2](tq)) if val is None else val
-        return np.clip(out, self.lower, self.upper)
+        for a, b in zip(np.concatenate([[0], edges]), np.concatenate([edges, [lab.size]]),
+                        strict=True):
+            if b - a >= 2:
+                c[:, a:b - 1] = cubic_coefficients(t[a:b], row[a:b])
+        coefficients.append(tuple(tuple(float(v) for v in col) for col in c.T))
+    return PiecewisePolynomialControl(tuple(float(v) for v in t[:-1]), tuple(coefficients),
+                                      tuple(float(v) for v in lower),
+                                      tuple(float(v) for v in upper), continuous=True)
 
 
 def _control_spline(setup: ShootingSetup, tr: dict, d: _Diagnostics):
     """The solution's control: bang-bang arcs between the switching times the shooting
-    located (re-simulated arc by arc), else :class:`ArcControl` through the nodes."""
+    located (re-simulated arc by arc), else :func:`arc_spline_control` through the nodes."""
     pr = setup.problem
     t, u = tr["t"], tr["u"]
     if setup.shooter.canonical.control_affine:
@@ -422,7 +408,7 @@ def _control_spline(setup: ShootingSetup, tr: dict, d: _Diagnostics):
                                           (tuple((v,) for v in values),),
                                           tuple(pr.u_lower), tuple(pr.u_upper))
     labels = d.at_hi.astype(int) - d.at_lo.astype(int)
-    return ArcControl(t, u, labels, pr.u_lower, pr.u_upper)
+    return arc_spline_control(t, u, labels, pr.u_lower, pr.u_upper)
 
 
 def _outputs(sol: Solution, setup: ShootingSetup, tr: dict, d: _Diagnostics) -> None:
@@ -431,7 +417,7 @@ def _outputs(sol: Solution, setup: ShootingSetup, tr: dict, d: _Diagnostics) -> 
     pr = setup.problem
     t, x, u, lam = tr["t"], tr["x"], tr["u"], tr["lam"]
     if pr.n_p:
-        Hp_int = CubicSpline(t, d.Hp, axis=1).integrate(0.0, float(t[-1]))
+        Hp_int = integral(t, np.asarray(d.Hp, float).T)
         sol.parameter_sensitivity = dict(zip(pr.parameter_names,
                                              (float(v) for v in np.atleast_1d(Hp_int)),
                                              strict=True))
@@ -445,7 +431,7 @@ def _outputs(sol: Solution, setup: ShootingSetup, tr: dict, d: _Diagnostics) -> 
     sol.info["H_uu"] = d.Huu
     if pr.integrals:
         sol.info["integrals"] = {
-            name: CubicSpline(t, np.asarray(rate(x, u), float)).antiderivative()(t)
+            name: antiderivative_at_knots(t, np.asarray(rate(x, u), float))
             for name, rate in pr.integrals.items()}
 
 

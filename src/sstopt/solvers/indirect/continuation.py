@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ...problem.ocp import InitialGuess, OptimalControlProblem
 from ...solution import Solution, numeric_dynamics
@@ -235,6 +234,8 @@ def _forward_guess(problem: OptimalControlProblem, u: np.ndarray, stop: int | No
         hit.terminal = True
         events = [hit]
         t_end = problem.tf_upper
+    from scipy.integrate import solve_ivp  # noqa: PLC0415  (0.1-0.3 s; not on the polish path)
+
     sol = solve_ivp(rhs, (0.0, t_end), x0, method="DOP853", rtol=1e-9, atol=1e-9,
                     events=events, dense_output=True)
     if stop is not None and (sol.t_events[0].size == 0):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-from scipy.linalg import expm
 
 from ...problem.ocp import InitialGuess, OptimalControlProblem
 
@@ -57,6 +56,8 @@ def estimate_costates(problem: OptimalControlProblem, guess: InitialGuess) -> In
         F.append(np.asarray(fk).ravel())
         A.append(np.asarray(Ak))
         B.append(np.asarray(Bk))
+    from scipy.linalg import expm  # noqa: PLC0415  (0.1 s to import; not on the polish path)
+
     Psi = [np.eye(nx)]
     for k in range(n - 1, 0, -1):
         Abar = 0.5 * (A[k] + A[k - 1])
