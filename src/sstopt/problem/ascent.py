@@ -315,9 +315,13 @@ def check_can_accelerate(case: Case, n_h: int = 200, n_alpha: int = 61) -> float
     h_lo, h_hi = limits.altitude_bounds(case, h_lo, h_hi)
     _, (a_lo, *_), (a_hi, *_), _ = limits.controls(case)
     H, A = np.meshgrid(np.linspace(h_lo, h_hi, n_h), np.linspace(a_lo, a_hi, n_alpha))
-    EE = np.full_like(H, E0)
-    fs = eom.evaluate([EE, H, 0 * H, np.full_like(H, case.vehicle.W0_lb), 0 * H], A)
-    margin = fs.T * np.cos(A + eom.vehicle.propulsion.thrust_axis_rad) - fs.D
+    # only the drag depends on alpha (full throttle): the flight state once per altitude,
+    # the forces on the grid (the same sums as EnergyStateEOM.evaluate)
+    h = H[:1]
+    fs = eom.evaluate([np.full_like(h, E0), h, 0 * h, np.full_like(h, case.vehicle.W0_lb),
+                       0 * h], A[:1])
+    drag = eom.vehicle.aero.forces(fs.q, A, fs.mach)[1]
+    margin = fs.T * np.cos(A + eom.vehicle.propulsion.thrust_axis_rad) - drag
     best = float(np.max(margin))
     if not best > 0.0:
         raise ProblemInfeasible(

@@ -288,7 +288,8 @@ def refine_mesh(mesh: RadauMesh, errors: np.ndarray, options: RefinementOptions,
         else:
             kn = np.insert(kn, j, s)
         free.append(s)
-    kn = np.unique(kn)
+    kn = np.sort(kn)
+    kn = kn[np.concatenate([[True], np.diff(kn) != 0])]   # np.unique imports numpy.ma: 25 ms
     keep = np.concatenate([[True], np.diff(kn) > MIN_FRACTION])
     kn = kn[keep]
     kn[-1] = 1.0
