@@ -146,3 +146,25 @@ def test_a_perturbed_ascent_fails_the_certificate(baseline_solution):
     u[0, nodes.t < nodes.tf / 3] = pr.u_lower[0]
     bad = certify(pr, dataclasses.replace(nodes, u=u))
     assert not bad["passed"] and bad["pointwise_min"]["value"] > 1e-2
+
+
+def test_grid_hamiltonian_numpy_path_equals_casadi(baseline_solution):
+    """The pointwise minimisation's grid through numeric_dynamics on arrays against the
+    CasADi Hamiltonian on every point; a numeric_dynamics that disagrees is not used."""
+    from sstopt.solvers.certificate import _functions, grid_hamiltonian
+
+    pr = baseline_solution.problem
+    rng = np.random.default_rng(3)
+    n = 600
+    X = baseline_solution.x[:, rng.integers(0, baseline_solution.t.size, n)]
+    U = rng.uniform(pr.u_lower[0], pr.u_upper[0], (pr.n_u, n))
+    Lm = baseline_solution.costates[:, rng.integers(0, baseline_solution.t.size, n)]
+    pv = np.asarray(pr.parameter_values, float)
+    ref = np.asarray(_functions(pr)["H_value"](X, U, Lm, pv)).ravel()
+    fast = grid_hamiltonian(pr, X, U, Lm, pv)
+    assert np.max(np.abs(fast - ref)) <= 1e-12 * np.max(np.abs(ref))
+    wrong = dataclasses.replace(pr, numeric_dynamics=lambda x, u: 1.01 * np.asarray(
+        pr.numeric_dynamics(x, u)))
+    assert np.array_equal(grid_hamiltonian(wrong, X, U, Lm, pv), ref)
+    scalar_only = dataclasses.replace(pr, numeric_dynamics=lambda x, u: [float(v) for v in x])
+    assert np.array_equal(grid_hamiltonian(scalar_only, X, U, Lm, pv), ref)

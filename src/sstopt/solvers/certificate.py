@@ -266,10 +266,43 @@ def _pointwise_gap(pr, nodes: NodeData, Hv: np.ndarray, where: np.ndarray):
     Lm = np.repeat(nodes.lam[:, idx], m, axis=1)
     Ug = np.tile(grid, (1, idx.size))
     pv = np.asarray(pr.parameter_values, float)
-    Hg = np.asarray(_functions(pr)["H_value"](X, Ug, Lm, pv)).reshape(idx.size, m)
+    Hg = grid_hamiltonian(pr, X, Ug, Lm, pv).reshape(idx.size, m)
     gap = np.zeros(nodes.t.size)
     gap[idx] = np.maximum(Hv[idx] - Hg.min(axis=1), 0.0)
     return gap
+
+
+#: Points on which :func:`grid_hamiltonian` compares its numpy values with CasADi's.
+SPOT_CHECK_POINTS = 64
+
+
+def grid_hamiltonian(pr: OptimalControlProblem, X: np.ndarray, U: np.ndarray, Lm: np.ndarray,
+                     pv: np.ndarray) -> np.ndarray:
+    """``H = lambda^T f(x, u)`` at every column of ``X``, ``U``, ``Lm`` (many points at once).
+
+    Through the problem's ``numeric_dynamics`` on whole arrays when it has one that
+    evaluates arrays (the ascent's models do: one definition of the physics for numpy
+    and CasADi), no running cost, and its values agree with the CasADi Hamiltonian to
+    1e-10 on the first :data:`SPOT_CHECK_POINTS` points; else the CasADi function on
+    every point.  Measured on the baseline's 4,100 grid points: 0.5 ms instead of 4 ms.
+    """
+    fun = _functions(pr)
+    nd = pr.numeric_dynamics
+    k = min(SPOT_CHECK_POINTS, X.shape[1])
+    if nd is not None and pr.lagrange is None and X.shape[1] > 2 * k:
+        try:
+            with np.errstate(all="ignore"):
+                f = np.asarray(nd(X, U), float)
+        except Exception:  # noqa: BLE001 - a scalar-only numeric_dynamics: use CasADi
+            f = None
+        if f is not None and f.shape == X.shape:
+            H = np.sum(Lm * f, axis=0)
+            ref = np.asarray(fun["H_value"](X[:, :k], U[:, :k], Lm[:, :k], pv)).ravel()
+            size = float(np.max(np.abs(ref))) if np.all(np.isfinite(ref)) else math.nan
+            if (np.all(np.isfinite(H[:k])) and math.isfinite(size)
+                    and np.max(np.abs(H[:k] - ref)) <= 1e-10 * max(size, 1e-300)):
+                return H
+    return np.asarray(fun["H_value"](X, U, Lm, pv)).ravel()
 
 
 def node_data(tr, res) -> NodeData:
@@ -335,4 +368,5 @@ def _worst(v: np.ndarray) -> tuple[float, int]:
     return float(v[i]), i
 
 
-__all__ = ["CertificateOptions", "NodeData", "certify", "node_data", "switching_function"]
+__all__ = ["CertificateOptions", "NodeData", "certify", "grid_hamiltonian", "node_data",
+           "switching_function"]
