@@ -44,6 +44,7 @@ import casadi as ca
 import numpy as np
 
 from ...problem.ocp import OptimalControlProblem
+from . import native
 from .control import least_hamiltonian, newton_control
 from .hamiltonian import Canonical
 
@@ -403,9 +404,32 @@ class Shooter:
             self._opts = {"jit": True, "compiler": "shell", "jit_cleanup": True,
                           "jit_options": {"flags": ["-O1"], "verbose": False}}
         self._functions: dict[str, ca.Function] = {}
+        self._symbolic_functions: dict[str, ca.Function] = {}
+        self._native_key: str | None = None
+        #: How each function runs: ``{name: info}`` with ``compiled`` (machine code
+        #: from the disk cache of :mod:`.native`) or not, and why.
+        self.native_info: dict[str, dict[str, Any]] = {}
 
     def _function(self, name: str) -> ca.Function:
+        """The function ``name`` ("r", "rJ", "traj"): compiled when :mod:`.native` has it."""
         fn = self._functions.get(name)
+        if fn is None:
+            if self._opts:                          # CasADi's own jit
+                fn, info = None, {"compiled": False, "reason": "jit"}
+            else:
+                t0 = time.perf_counter()
+                fn, info = native.lookup(name, self._symbolic("traj"), self._symbolic,
+                                         key=self._native_key)
+                self._native_key = info.get("shooter_key")
+                info["lookup_s"] = time.perf_counter() - t0
+            self.native_info[name] = info
+            fn = fn or self._symbolic(name)
+            self._functions[name] = fn
+        return fn
+
+    def _symbolic(self, name: str) -> ca.Function:
+        """The function ``name`` in CasADi's virtual machine (built once)."""
+        fn = self._symbolic_functions.get(name)
         if fn is None:
             t0 = time.perf_counter()
             e = self._exprs
@@ -420,7 +444,7 @@ class Shooter:
                     ["r", "Y", "A", "a0", "L_used", "T_sw"]
             fn = ca.Function(f"shoot_{name}", self._inputs, outs, self._names, onames,
                              self._opts)
-            self._functions[name] = fn
+            self._symbolic_functions[name] = fn
             self.build_s += time.perf_counter() - t0
         return fn
 

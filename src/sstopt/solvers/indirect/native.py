@@ -1,0 +1,235 @@
+"""Compiled shooting functions: CasADi C code, the system C compiler, a disk cache (issue 13).
+
+A :class:`~.shooter.Shooter` evaluates three functions: the residuals ``r``,
+the residuals with their Jacobian ``rJ`` (forward AD through the whole RK4
+integration) and the trajectory ``traj``.  In CasADi's virtual machine the
+Jacobian of the 600-step baseline costs about 13 residual evaluations; as
+machine code the three run 4-6x faster, with the same numbers (the same
+expression graph, no fast-math).  Building the symbolic Jacobian also costs
+about 0.1 s per process, which a cache hit skips.
+
+Cache key
+    ``sha256`` of :data:`FORMAT`, the CasADi version, the compiler's identity
+    and flags (:mod:`sstopt.solvers.compiled`), the source of
+    :mod:`.shooter` (the recipe that derives ``r`` and ``rJ`` from the graph)
+    and the serialized ``traj`` function: the complete expression graph of
+    the shooting (canonical system, control law, RK4 steps, layout,
+    residuals).  ``r`` and ``rJ`` are derived from that graph by that recipe
+    and CasADi's AD, all in the key, so an object whose key matches was
+    compiled from exactly these functions: a stale object is never used.
+
+Modes
+    Those of :func:`sstopt.solvers.compiled.default_mode` (``SSTOPT_COMPILE``):
+    "off" (symbolic only), "cached" (use objects, never compile), "async"
+    (default: a miss queues the serialized function and a detached, niced
+    worker generates its C and compiles it for the next run; this run stays
+    symbolic), "sync" (a miss is compiled before use, for benchmarks
+    and tests).  Each function has its own object, compiled when first used
+    (the step-halving check's shooter needs only ``r``).  Without a C
+    compiler everything stays symbolic.  Objects live in
+    ``<cache_dir>/shoot/``; deleting them is always safe.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+
+from .. import compiled
+
+__all__ = ["FORMAT", "NAMES", "compile_sync", "lookup", "object_key", "shooter_key"]
+
+#: Version of this cache's layout and key recipe; bump to invalidate every object.
+FORMAT = "1"
+
+#: The shooter functions, by their short names (one object each, compiled when first used).
+NAMES = ("r", "rJ", "traj")
+
+_SHOOTER_SOURCE = Path(__file__).with_name("shooter.py")
+
+
+def _root() -> Path:
+    return compiled.cache_dir() / "shoot"
+
+
+def shooter_key(traj: ca.Function, cc_identity: str) -> str:
+    """The shooter's key from its serialized trajectory function (see the module docstring)."""
+    h = hashlib.sha256()
+    for part in (FORMAT, ca.__version__, cc_identity, " ".join(compiled.CFLAGS),
+                 _SHOOTER_SOURCE.read_text(), traj.serialize()):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def object_key(shooter_key_: str, name: str) -> str:
+    """The key of one function's object (one object per function, compiled on demand)."""
+    return hashlib.sha256(f"{shooter_key_}\0{name}".encode()).hexdigest()
+
+
+def lookup(name: str, traj: ca.Function, build, *, key: str | None = None,
+           mode: str | None = None) -> tuple[ca.Function | None, dict]:
+    """The compiled function ``name`` of a shooter, or None (then ``info`` says why).
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`NAMES`.
+    traj : casadi.Function
+        The shooter's symbolic trajectory function (its key).
+    build : callable
+        ``name -> casadi.Function``: the symbolic function, for the C source on a miss.
+    key : str, optional
+        :func:`shooter_key`, when already computed for this shooter.
+    mode : str, optional
+        Default ``$SSTOPT_COMPILE`` (see :mod:`sstopt.solvers.compiled`).
+
+    Returns
+    -------
+    (function or None, info)
+        ``info`` has ``compiled``, ``mode``, ``shooter_key`` and, on a miss,
+        ``queued``, ``compile_s`` or ``reason``.
+    """
+    mode = mode or compiled.default_mode()
+    info: dict = {"compiled": False, "mode": mode}
+    cc_id = compiled.compiler_identity(compiled.compiler()) if mode != "off" else None
+    if cc_id is None:
+        info["reason"] = "compilation off" if mode == "off" else "no C compiler"
+        return None, info
+    info["shooter_key"] = key = key or shooter_key(traj, cc_id)
+    okey = object_key(key, name)
+    so = _root() / f"{okey}.so"
+    if not so.exists() and mode in ("async", "sync") and not so.with_suffix(".failed").exists():
+        try:
+            if mode == "sync":
+                t0 = time.perf_counter()
+                compile_sync(okey, build(name))
+                info["compile_s"] = time.perf_counter() - t0
+            else:
+                info["queued"] = _compile_async(okey, build(name))
+        except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
+            # a cache that cannot compile never stops the solve: it stays symbolic
+            info["reason"] = f"compilation failed: {str(exc).splitlines()[0]}"
+    if so.exists():
+        try:
+            fn = ca.external(f"shoot_{name}", str(so))
+        except RuntimeError:              # unreadable object: drop it, stay symbolic
+            so.unlink(missing_ok=True)
+            info["reason"] = f"could not load {so.name}"
+        else:
+            info["compiled"] = True
+            return fn, info
+    return None, info
+
+
+def _write_source(key: str, fn: ca.Function, directory: Path) -> Path:
+    """Generate the C of ``fn`` into ``directory/shoot_<key>.c``."""
+    directory.mkdir(parents=True, exist_ok=True)
+    gen = ca.CodeGenerator(f"shoot_{key}")
+    gen.add(fn)
+    gen.generate(str(directory) + os.sep)
+    return directory / f"shoot_{key}.c"
+
+
+def _cc_command(c_file: Path, out: Path) -> list[str]:
+    cc = shutil.which(compiled.compiler()) or compiled.compiler()
+    return [cc, *compiled.CFLAGS, str(c_file), "-o", str(out), "-lm"]
+
+
+def compile_sync(key: str, fn: ca.Function) -> Path:
+    """Compile ``fn`` (object key ``key``) now; the object is published atomically."""
+    root = _root()
+    with _TempDir(root) as tmp:
+        c_file = _write_source(key, fn, tmp)
+        obj = tmp / f"{key}.so"
+        subprocess.run(_cc_command(c_file, obj), check=True, capture_output=True,
+                       timeout=3600)
+        os.replace(obj, root / f"{key}.so")
+    return root / f"{key}.so"
+
+
+def _compile_async(key: str, fn: ca.Function) -> bool:
+    """Queue ``fn`` (serialized) for the background worker; start the worker unless one runs.
+
+    The worker (``python -m sstopt.solvers.indirect.native``, niced, one at a
+    time) generates the C of every queued function and compiles it, so that
+    the solve in hand pays only the serialization.
+    """
+    root = _root()
+    lock = root / "compiling.lock"
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        job = root / f"{key}.casadi"
+        if not job.exists():
+            tmp = root / f".{key}.{os.getpid()}.tmp"
+            tmp.write_text(fn.serialize())
+            os.replace(tmp, job)
+        if lock.exists() and time.time() - lock.stat().st_mtime < compiled.STALE_LOCK_S:
+            return True
+        lock.unlink(missing_ok=True)
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return True                           # another process just started the worker
+    except OSError:
+        return False                          # read-only or full cache: stay symbolic
+    os.close(fd)
+    cmd = [sys.executable, "-m", "sstopt.solvers.indirect.native"]
+    if shutil.which("nice"):
+        cmd = ["nice", "-n", "10", *cmd]     # leave the cores to the solves
+    try:
+        subprocess.Popen(cmd, env={**os.environ, "SSTOPT_CACHE_DIR": str(root.parent)},
+                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, start_new_session=True, close_fds=True)
+    except OSError:
+        lock.unlink(missing_ok=True)
+        return False
+    return True
+
+
+def _worker() -> None:
+    """Background worker: compile every queued function, oldest first, then exit."""
+    root = _root()
+    lock = root / "compiling.lock"
+    try:
+        while True:
+            jobs = sorted(root.glob("*.casadi"), key=lambda p: p.stat().st_mtime)
+            if not jobs:
+                break
+            job = jobs[0]
+            lock.touch()
+            key = job.stem
+            try:
+                if not (root / f"{key}.so").exists():
+                    compile_sync(key, ca.Function.deserialize(job.read_text()))
+            except Exception:                 # noqa: BLE001 - a failed compile stays symbolic
+                (root / f"{key}.failed").write_text("compile failed\n")
+            job.unlink(missing_ok=True)
+    finally:
+        lock.unlink(missing_ok=True)
+
+
+class _TempDir:
+    """A temporary build directory inside ``root`` (removed on exit)."""
+
+    def __init__(self, root: Path):
+        self.root = root
+
+    def __enter__(self) -> Path:
+        self.root.mkdir(parents=True, exist_ok=True)
+        self.path = Path(tempfile.mkdtemp(dir=self.root, prefix=".build-"))
+        return self.path
+
+    def __exit__(self, *exc) -> None:
+        shutil.rmtree(self.path, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    _worker()

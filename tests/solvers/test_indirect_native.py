@@ -1,0 +1,110 @@
+"""Compiled shooting functions (sstopt.solvers.indirect.native): keys, fallbacks, same numbers.
+
+The reference is the same shooter evaluated in CasADi's virtual machine
+(compilation off): the machine code must give the same residuals, Jacobian
+and trajectory.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from sstopt.problem.brachistochrone import brachistochrone_problem
+from sstopt.solvers import compiled
+from sstopt.solvers.indirect import IndirectOptions, make_setup, native, solve_indirect
+from sstopt.solvers.indirect.shooter import clear_cache
+
+pytestmark = pytest.mark.skipif(compiled.compiler_identity(compiled.compiler()) is None,
+                                reason="no C compiler")
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    """A private cache directory; the in-process shooter cache is emptied around."""
+    monkeypatch.setenv("SSTOPT_CACHE_DIR", str(tmp_path))
+    clear_cache()
+    yield tmp_path / "shoot"
+    clear_cache()
+
+
+def _setup(steps: int = 16):
+    return make_setup(brachistochrone_problem(), IndirectOptions(steps=steps))
+
+
+def _evaluate(setup):
+    z = np.array([-0.3, -0.1, 0.05, 1.0])[:setup.layout.n_z]
+    r, J, JL = setup.residual_jacobian(z)
+    return r, J, JL, setup.residual(z), setup.trajectory(z)["x"]
+
+
+def test_compiled_functions_give_the_symbolic_numbers(cache, monkeypatch):
+    monkeypatch.setenv("SSTOPT_COMPILE", "off")
+    ref = _evaluate(_setup())
+    clear_cache()
+    monkeypatch.setenv("SSTOPT_COMPILE", "sync")
+    setup = _setup()
+    got = _evaluate(setup)
+    info = setup.shooter.native_info
+    assert set(info) == {"r", "rJ", "traj"}
+    assert all(i["compiled"] for i in info.values()), info
+    assert len(list(cache.glob("*.so"))) == 3
+    for a, b in zip(got, ref, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15)
+
+
+def test_key_is_deterministic_and_follows_the_structure(cache, monkeypatch):
+    monkeypatch.setenv("SSTOPT_COMPILE", "cached")
+    cc = compiled.compiler_identity(compiled.compiler())
+    k = native.shooter_key(_setup().shooter._symbolic("traj"), cc)
+    clear_cache()
+    assert native.shooter_key(_setup().shooter._symbolic("traj"), cc) == k
+    assert native.shooter_key(_setup(steps=32).shooter._symbolic("traj"), cc) != k
+    assert native.object_key(k, "r") != native.object_key(k, "rJ")
+
+
+def test_cached_mode_never_compiles_and_a_bad_object_is_dropped(cache, monkeypatch):
+    monkeypatch.setenv("SSTOPT_COMPILE", "cached")
+    setup = _setup()
+    _evaluate(setup)
+    assert not any(i["compiled"] for i in setup.shooter.native_info.values())
+    assert not cache.exists() or not list(cache.iterdir())
+    # an unreadable object in the cache: dropped, the symbolic function is used
+    key = setup.shooter.native_info["r"]["shooter_key"]
+    cache.mkdir(parents=True, exist_ok=True)
+    bad = cache / f"{native.object_key(key, 'r')}.so"
+    bad.write_text("not an object")
+    clear_cache()
+    setup = _setup()
+    r = setup.residual(np.array([-0.3, -0.1, 0.05, 1.0])[:setup.layout.n_z])
+    assert np.all(np.isfinite(r))
+    assert not setup.shooter.native_info["r"]["compiled"]
+    assert not bad.exists()
+
+
+def test_async_mode_compiles_in_the_background(cache, monkeypatch):
+    monkeypatch.setenv("SSTOPT_COMPILE", "async")
+    setup = _setup(steps=8)
+    setup.residual(np.array([-0.3, -0.1, 0.05, 1.0])[:setup.layout.n_z])
+    info = setup.shooter.native_info["r"]
+    assert info["queued"] and not info["compiled"]
+    so = cache / f"{native.object_key(info['shooter_key'], 'r')}.so"
+    deadline = time.monotonic() + 120
+    while not so.exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert so.exists()
+    clear_cache()
+    setup = _setup(steps=8)
+    setup.residual(np.array([-0.3, -0.1, 0.05, 1.0])[:setup.layout.n_z])
+    assert setup.shooter.native_info["r"]["compiled"]
+
+
+def test_compiled_indirect_solve_matches_the_analytic_time(cache, monkeypatch):
+    """Brachistochrone from scratch with compiled shooting: the cycloid's time (analytic)."""
+    monkeypatch.setenv("SSTOPT_COMPILE", "sync")
+    pr = brachistochrone_problem()
+    s = solve_indirect(pr, options=IndirectOptions(steps=100))
+    assert s.status == "optimal", s.message
+    assert abs(s.tf - pr.meta["analytic_tf"]) < 1e-8
