@@ -144,11 +144,14 @@ def prove_target_unreachable(case, *, h_lo: float, h_hi: float, E_hi: float, W_l
 
     def margin_per_psf(machs):
         H, M, A = np.meshgrid(h, machs, alpha, indexing="ij")
-        V = M * a
-        fs = eom.evaluate([eom.energy_height(H, V), H, 0.0 * H,
-                           np.full_like(H, case.vehicle.W0_lb), 0.0 * H], A)
+        # only the drag depends on alpha (thrust at a given throttle does not): the flight
+        # state once per (altitude, Mach), the forces on the whole grid, as evaluate sums them
+        H1, V1 = H[:, :, :1], M[:, :, :1] * a
+        fs = eom.evaluate([eom.energy_height(H1, V1), H1, 0.0 * H1,
+                           np.full_like(H1, case.vehicle.W0_lb), 0.0 * H1], A[:, :, :1])
+        drag = eom.vehicle.aero.forces(fs.q, A, fs.mach)[1]
         along = fs.T * np.cos(A + eom.vehicle.propulsion.thrust_axis_rad)
-        return np.maximum.reduce([eta * along - fs.D for eta in etas]) / fs.p
+        return np.maximum.reduce([eta * along - drag for eta in etas]) / fs.p
 
     # Screen first (a millisecond): no proof if thrust beats drag at or above the target.
     if np.any(margin_per_psf(mach[mach >= mach_f - MACH_STEP]) >= 0.0):

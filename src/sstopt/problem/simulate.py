@@ -29,6 +29,7 @@ from .ocp import OptimalControlProblem
 
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _BY_STRUCTURE: dict = {}
+_ACCUM: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 @dataclass
@@ -108,6 +109,17 @@ def _interval_function(pr: OptimalControlProblem, n_coef: int, grid: tuple[float
     return fn
 
 
+def _accumulated(step: ca.Function, K: int) -> ca.Function:
+    """``step.mapaccum`` over ``K`` intervals, built once per (integrator, K) (0.4 ms each)."""
+    per_step = _ACCUM.setdefault(step, {})
+    fn = per_step.get(K)
+    if fn is None:
+        if len(per_step) > 32:
+            per_step.pop(next(iter(per_step)))
+        fn = per_step[K] = step.mapaccum("traj", K)
+    return fn
+
+
 def _polynomial_view(control):
     """An arc control (:class:`sstopt.solvers.arcs.ArcControl`) without bound arcs is its
     base polynomials clipped to the bounds: return that view; any other control as it is."""
@@ -159,7 +171,7 @@ def integrate_piecewise(pr: OptimalControlProblem, control, x0, tf: float, t_eva
                                          lo, hi, scale, pv]) for k in range(K)])
     step = _interval_function(pr, n_coef, tuple(float(g) for g in grid), rtol, atol, bounded)
     try:
-        _xend, xg = step.mapaccum("traj", K)(np.asarray(x0, float) / scale, P)
+        _xend, xg = _accumulated(step, K)(np.asarray(x0, float) / scale, P)
     except RuntimeError as exc:
         return IntegrationResult(False, f"CVODES failed: {str(exc).splitlines()[0]}",
                                  np.zeros(0), np.zeros((pr.n_x, 0)))
