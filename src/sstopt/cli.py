@@ -393,11 +393,11 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     check_jobs(args.jobs)
     check_out_target(args.out)
     from .io import staged_directory
-    from .report.study import headline_lines, write_study
+    from .report.study import figure_nodes, headline_lines, write_study
     from .studies.reproduce import run_study
 
     with staged_directory(args.out) as stage:      # nothing in --out until complete
-        study = run_study(jobs=args.jobs, progress=not args.quiet)
+        study = run_study(jobs=args.jobs, progress=not args.quiet, extra=figure_nodes(stage))
         written = write_study(stage, study)
     results = study.results
     for line in headline_lines(results):

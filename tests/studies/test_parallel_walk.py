@@ -1,4 +1,5 @@
-"""Study plumbing: parallel tasks keep their order; parameter walks reach their target."""
+"""Study plumbing: parallel tasks keep their order, task graphs their dependencies; walks
+reach their target."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import io
 import pytest
 
 from sstopt.config.loader import load_case
-from sstopt.studies.parallel import Progress, run_tasks
+from sstopt.studies.parallel import Node, Progress, critical_costs, run_graph, run_tasks
 from sstopt.studies.walk import walk
 
 
@@ -23,6 +24,48 @@ def test_run_tasks_returns_results_in_task_order(jobs):
     assert bar.done == 5 and "5/5" in stream.getvalue()
 
 
+def _add(*xs: int) -> int:
+    return sum(xs)
+
+
+def _graph() -> dict[str, Node]:
+    """a, b -> c -> d; e alone.  c's arguments come from a's and b's values."""
+    return {"a": Node(_square, (3,), cost=1.0, group="one"),
+            "b": Node(_square, (4,), cost=1.0, group="one"),
+            "c": Node(_add, lambda v: (v["a"], v["b"]), ("a", "b"), 5.0, "two"),
+            "d": Node(_square, lambda v: (v["c"],), ("c",), 1.0, "two"),
+            "e": Node(_square, (7,), cost=0.5, group="one")}
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_run_graph_passes_values_along_its_dependencies(jobs):
+    stream = io.StringIO()
+    bar = Progress(5, "graph", stream=stream)
+    run = run_graph(_graph(), jobs, bar)
+    assert run.values == {"a": 9, "b": 16, "c": 25, "d": 625, "e": 49}
+    assert bar.done == 5
+    for name, node in _graph().items():          # no task started before what it needs ended
+        for dep in node.deps:
+            assert run.spans[dep][1] <= run.spans[name][0]
+    assert set(run.group_wall_s(_graph())) == {"one", "two"}
+    assert all(v >= 0 for v in run.group_cpu_s(_graph()).values())
+
+
+def test_run_graph_starts_the_longest_chain_first():
+    run = run_graph(_graph(), 1)
+    order = sorted(run.spans, key=lambda n: run.spans[n][0])
+    # a and b lead to c (cost 5) and d: they start before e, which leads nowhere
+    assert order.index("e") > order.index("a") and order.index("e") > order.index("b")
+    assert critical_costs(_graph()) == {"a": 7.0, "b": 7.0, "c": 6.0, "d": 1.0, "e": 0.5}
+
+
+def test_run_graph_refuses_unknown_dependencies_and_cycles():
+    with pytest.raises(ValueError, match="unknown node 'z'"):
+        run_graph({"a": Node(_square, (1,), ("z",))})
+    with pytest.raises(ValueError, match="cycle"):
+        run_graph({"a": Node(_square, (1,), ("b",)), "b": Node(_square, (1,), ("a",))})
+
+
 def test_walk_reaches_the_high_ld_configuration(baseline_solution):
     target = load_case("high-ld")
     res = walk(baseline_solution, target)
@@ -34,3 +77,15 @@ def test_walk_reaches_the_high_ld_configuration(baseline_solution):
 
     cold = solve(target)
     assert res.solution.objective == pytest.approx(cold.objective, abs=2e-6)
+
+
+def test_walk_from_a_coarse_start_lands_where_the_solution_guess_does(baseline_solution):
+    """``start_intervals``: the warm start begins on that mesh, and reaches the same optimum."""
+    from sstopt.config.loader import case_with
+
+    target = case_with(baseline_solution.case, {"mission.heat_load_max_BTU_ft2": 4.0e5})
+    fine = walk(baseline_solution, target)
+    coarse = walk(baseline_solution, target, start_intervals=8)
+    assert coarse.success and fine.success
+    assert coarse.solution.info["log"][0]["intervals"] == 8
+    assert coarse.solution.objective == pytest.approx(fine.solution.objective, abs=1e-8)

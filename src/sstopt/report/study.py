@@ -27,8 +27,8 @@ from .figures import model_figures, save_figure  # noqa: E402
 from .summary import CFG_LABELS, HEAT_LABELS, headline_lines, summary_blocks  # noqa: E402
 from .text import Block, fmt, fmt_diff  # noqa: E402
 
-__all__ = ["Block", "headline_lines", "render_html", "render_markdown", "report_blocks",
-           "write_figures", "write_report", "write_study"]
+__all__ = ["Block", "figure_nodes", "headline_lines", "render_html", "render_markdown",
+           "report_blocks", "write_figures", "write_report", "write_study"]
 
 
 # ---------------------------------------------------------------------------
@@ -117,6 +117,69 @@ def write_figures(out: Path, solutions: Mapping[str, Mapping[str, Solution]],
     return sorted(paths, key=lambda p: p.name)
 
 
+def _fig_models(out: Path) -> list[Path]:
+    from ..studies.matrix import CONFIGS, config_case
+
+    cases = {CFG_LABELS[cfg]: config_case(cfg, "unconstrained") for cfg in CONFIGS}
+    return list(model_figures(cases, out).values())
+
+
+def _fig_trajectory(which: int, base: Mapping[str, Solution], out: Path) -> list[Path]:
+    from . import trajectory as tr
+
+    make = (tr.fig05_states, tr.fig07_velocity_q, tr.fig08_thrust_drag_fuel,
+            tr.fig09_lift_gamma, tr.fig10_altitude_mach, tr.fig11_altitude_range)[which]
+    overlay = {HEAT_LABELS[h]: base[h] for h in base}
+    return [make(overlay, out / tr.TRAJECTORY_FIGURES[which])]
+
+
+def _fig_adjoints(sols: Mapping[str, Solution], out: Path) -> list[Path]:
+    from .adjoints import fig06_adjoints
+
+    return [fig06_adjoints({HEAT_LABELS[h]: s for h, s in sols.items()},
+                           out / "fig06_adjoints.png")]
+
+
+def _one(fn, *args) -> list[Path]:
+    return [fn(*args)]
+
+
+def figure_nodes(out: str | Path) -> dict:
+    """Figures 2-13 as nodes of the study's graph (:func:`sstopt.studies.reproduce.run_study`).
+
+    Each figure is rendered (in a worker process with ``--jobs`` > 1) as soon
+    as the solutions it shows are done; each node's value is the list of paths
+    it wrote into ``out``.  The same figures as :func:`write_figures`.
+    """
+    from ..studies import reproduce as rp
+    from ..studies.matrix import HEAT_CASES
+    from ..studies.parallel import Node
+
+    out = Path(out)
+    bases = tuple(rp.base_name(h) for h in HEAT_CASES)
+    polished = tuple(rp.polish_name(h) for h in HEAT_CASES)
+
+    def base_of(v):
+        return {h: v[rp.base_name(h)] for h in HEAT_CASES}
+
+    def adjoint_args(v):
+        # the indirect solutions' adjoints where the polish ran, else the direct estimates
+        return ({h: v.get(rp.polish_name(h)) or v[rp.base_name(h)] for h in HEAT_CASES}, out)
+
+    nodes = {"fig:models": Node(_fig_models, (out,), cost=0.9, group="figures")}
+    for k in range(6):
+        nodes[f"fig:trajectory:{k}"] = Node(_fig_trajectory, lambda v, k=k: (k, base_of(v), out),
+                                            bases, 0.3, "figures")
+    nodes["fig:adjoints"] = Node(_fig_adjoints, adjoint_args, polished, 0.3, "figures")
+    nodes["fig:carpet"] = Node(_one, lambda v: (fig12_carpet, rp.carpet_rows(v),
+                                                out / "fig12_carpet.png"),
+                               tuple(rp.carpet_names()), 0.1, "figures")
+    nodes["fig:trade"] = Node(_one, lambda v: (fig13_heat_trade, rp.heat_trade(v),
+                                               out / "fig13_heat_trade.png"),
+                              rp.TRADE_NAMES, 0.1, "figures")
+    return nodes
+
+
 # ---------------------------------------------------------------------------
 # Report blocks
 # ---------------------------------------------------------------------------
@@ -167,8 +230,14 @@ def report_blocks(results: Mapping[str, Any]) -> list[Block]:
     for text in RECONSTRUCTION_NOTES:
         b.append(Block("p", text))
     b.append(Block("h", "Timing"))
-    b.append(Block("table", (["stage", "wall s"],
-                             [[k, fmt(v, "seconds")] for k, v in results["timing_s"].items()])))
+    cpu = results.get("timing_cpu_s", {})
+    b.append(Block("p", "The stages run concurrently (each task starts as soon as the "
+                        "solutions it needs are done): a stage's wall time runs from its first "
+                        "task's start to its last task's end; CPU seconds are summed over the "
+                        "processes."))
+    b.append(Block("table", (["stage", "wall s", "CPU s"],
+                             [[k, fmt(v, "seconds"), fmt(cpu.get(k), "seconds")]
+                              for k, v in results["timing_s"].items()])))
     return b
 
 
@@ -408,14 +477,20 @@ def write_study(out: str | Path, study: Any) -> list[Path]:
     out = Path(out)
     results = study.results
     timing = results.setdefault("timing_s", {})
-    t0 = time.perf_counter()
-    figs = write_figures(out, study.solutions, study.base, results, study.indirect)
-    timing["figures"] = time.perf_counter() - t0
+    rendered = [p for k, paths in getattr(study, "outputs", {}).items() if k.startswith("fig:")
+                for p in paths]
+    if rendered:            # by the figure nodes, beside the solves (figure_nodes)
+        figs = sorted(rendered, key=lambda p: p.name)
+    else:
+        t0 = time.perf_counter()
+        figs = write_figures(out, study.solutions, study.base, results, study.indirect)
+        timing["figures"] = time.perf_counter() - t0
+        timing["total"] = timing.get("total", 0.0) + timing["figures"]
     results["figures"] = [p.name for p in figs]
     t1 = time.perf_counter()
     pages = write_report(out, results)
     timing["report"] = time.perf_counter() - t1
-    timing["total"] = timing.get("total", 0.0) + timing["figures"] + timing["report"]
+    timing["total"] = timing.get("total", 0.0) + timing["report"]
     data = atomic_write_text(out / "results.json",
                              json.dumps(json_safe(results), indent=1) + "\n")
     return [*figs, *pages, data]

@@ -10,8 +10,8 @@ from __future__ import annotations
 import multiprocessing as mp
 import sys
 import time
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
 from dataclasses import dataclass, field
 from typing import Any, TextIO
 
@@ -138,3 +138,147 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in processes:
         proc.join(timeout=1.0)
+
+
+# ---------------------------------------------------------------------------
+# Task graphs: tasks that start as soon as what they need is done
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Node:
+    """One task of a graph run by :func:`run_graph`.
+
+    Attributes
+    ----------
+    fn : callable
+        A top-level function (it is pickled to a worker process).
+    args : tuple or callable
+        Its arguments, or a function of the finished results
+        (``{name: value}``, holding at least ``deps``) that returns them; the
+        latter runs in the calling process, so it may be a lambda.
+    deps : tuple of str
+        Names of the nodes whose results this one needs.
+    cost : float
+        Estimated seconds of work (only the order of magnitude matters): ready
+        nodes start in the order of the longest estimated chain of work they
+        lead, so that the critical path starts first.
+    group : str
+        The stage the node belongs to (for the timing of each stage).
+    """
+
+    fn: Callable[..., Any]
+    args: tuple | Callable[[Mapping[str, Any]], tuple] = ()
+    deps: tuple[str, ...] = ()
+    cost: float = 1.0
+    group: str = ""
+
+
+@dataclass
+class GraphRun:
+    """What :func:`run_graph` returns: each node's value and when it ran.
+
+    ``spans[name] = (start, end, cpu)``: wall clock (``time.perf_counter``,
+    s, the same clock in every process of the machine) when the task started
+    and ended, and the CPU seconds of the process that ran it.
+    """
+
+    values: dict[str, Any]
+    spans: dict[str, tuple[float, float, float]]
+
+    def group_wall_s(self, nodes: Mapping[str, Node]) -> dict[str, float]:
+        """Per group: wall seconds from its first task's start to its last task's end."""
+        out: dict[str, list[float]] = {}
+        for name, (a, b, _cpu) in self.spans.items():
+            g = nodes[name].group
+            lo_hi = out.setdefault(g, [a, b])
+            lo_hi[0], lo_hi[1] = min(lo_hi[0], a), max(lo_hi[1], b)
+        return {g: b - a for g, (a, b) in out.items()}
+
+    def group_cpu_s(self, nodes: Mapping[str, Node]) -> dict[str, float]:
+        """Per group: CPU seconds of its tasks, summed."""
+        out: dict[str, float] = {}
+        for name, (_a, _b, cpu) in self.spans.items():
+            out[nodes[name].group] = out.get(nodes[name].group, 0.0) + cpu
+        return out
+
+
+def _timed(fn: Callable[..., Any], args: tuple) -> tuple[Any, float, float, float]:
+    """``fn(*args)`` with its start and end (perf_counter) and its CPU seconds."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    value = fn(*args)
+    return value, t0, time.perf_counter(), time.process_time() - c0
+
+
+def critical_costs(nodes: Mapping[str, Node]) -> dict[str, float]:
+    """For each node, its cost plus the longest chain of costs that waits for it."""
+    children: dict[str, list[str]] = {n: [] for n in nodes}
+    for name, node in nodes.items():
+        for d in node.deps:
+            if d not in nodes:
+                raise ValueError(f"node {name!r} depends on unknown node {d!r}")
+            children[d].append(name)
+    memo: dict[str, float] = {}
+
+    def chain(name: str, path: tuple[str, ...] = ()) -> float:
+        if name in path:
+            raise ValueError(f"dependency cycle through {name!r}")
+        if name not in memo:
+            memo[name] = nodes[name].cost + max(
+                (chain(c, (*path, name)) for c in children[name]), default=0.0)
+        return memo[name]
+
+    return {name: chain(name) for name in nodes}
+
+
+def run_graph(nodes: Mapping[str, Node], jobs: int = 1,
+              progress: Progress | None = None) -> GraphRun:
+    """Run every node once its dependencies are done; ``jobs`` processes at a time.
+
+    Of the ready nodes, the one leading the longest estimated chain of work
+    (:func:`critical_costs`) starts first, and no more than ``jobs`` tasks
+    are handed out at once, so that the order holds.  ``jobs == 1`` runs
+    everything in this process, in the same order.  A node's value depends
+    on its arguments only, so the values do not depend on ``jobs``.
+    Exceptions propagate (after the workers are stopped).
+    """
+    order = critical_costs(nodes)
+    run = GraphRun(values={}, spans={})
+    pending = set(nodes)
+
+    def ready() -> list[str]:
+        out = [n for n in pending if all(d in run.values for d in nodes[n].deps)]
+        return sorted(out, key=lambda n: (-order[n], n))
+
+    def args_of(name: str) -> tuple:
+        a = nodes[name].args
+        return a(run.values) if callable(a) else a
+
+    def finish(name: str, timed: tuple) -> None:
+        run.values[name] = timed[0]
+        run.spans[name] = timed[1:]
+        if progress:
+            progress.advance(note=name)
+
+    if jobs <= 1:
+        while pending:
+            name = ready()[0]
+            pending.discard(name)
+            finish(name, _timed(nodes[name].fn, args_of(name)))
+        return run
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=_context(),
+                               initializer=interrupt.quiet_worker)
+    running: dict[Any, str] = {}
+    try:
+        while pending or running:
+            for name in ready()[:max(0, jobs - len(running))]:
+                pending.discard(name)
+                running[pool.submit(_timed, nodes[name].fn, args_of(name))] = name
+            if not running:
+                raise ValueError(f"nodes that can never start: {sorted(pending)}")
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in done:
+                finish(running.pop(fut), fut.result())
+    except BaseException:
+        _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+    return run

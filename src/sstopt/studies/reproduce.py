@@ -1,6 +1,8 @@
 """``sstopt reproduce``: the seed's whole study, end to end, and more.
 
-Stages (each timed in ``results.json["timing_s"]``):
+Stages (each timed in ``results.json["timing_s"]``; they overlap: every task is
+a node of one graph, :func:`study_nodes`, and starts as soon as the solutions it
+needs are done, the longest chain of work first):
 
 1. ``baselines``: the baseline, heat-unconstrained and heat-limited, from cold starts.
 2. ``studies``: in parallel, every warm-started solve of the study:
@@ -10,9 +12,10 @@ Stages (each timed in ``results.json["timing_s"]``):
    (the minimum heat load, :mod:`sstopt.studies.trade`).
 3. ``indirect``: the seed's shooting method polishes both baselines (Figure 6,
    lambda_Q), when the indirect solver is available.
-4. ``figures`` and ``report`` (by :func:`sstopt.report.study.write_study`, which the
-   command line calls; this module computes and writes nothing): Figures 2-13,
-   ``report.md``, ``report.html``, ``results.json``.
+4. ``figures`` and ``report`` (by :mod:`sstopt.report.study`, which the command
+   line calls; this module computes and writes nothing): Figures 2-13, rendered
+   by extra nodes of the same graph (:func:`sstopt.report.study.figure_nodes`)
+   while the solves go on, ``report.md``, ``report.html``, ``results.json``.
 
 Every result is a pure function of its inputs, so ``--jobs N`` changes the
 wall time only.
@@ -22,7 +25,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -40,9 +43,9 @@ from .matrix import (
     table2_row,
     trajectory_averages,
 )
-from .parallel import Progress, run_tasks
+from .parallel import Node, Progress, run_graph
 from .table1 import initial_efficiency, table1
-from .trade import merge_trade, trade_from_frontier, trade_from_top
+from .trade import frontier_solve, merge_trade, trade_from_frontier, trade_from_top
 from .walk import walk
 
 #: Relative step of the finite-difference re-solves that check dW/dp.
@@ -99,6 +102,106 @@ def _task_carpet_column(start: Solution, heat: str, cd0: float) -> list[dict]:
 
 
 # ---------------------------------------------------------------------------
+def _task_polish(sol: Solution) -> Solution:
+    """The seed's indirect method on a direct optimum (method "auto", from ``sol``)."""
+    from ..solvers.driver import solve as _solve
+
+    return _solve(sol.case, method="auto", guess=sol)
+
+
+def _task_lambda_q(unconstrained_case: Case, con: Solution) -> Solution | None:
+    """The seed's search for lambda_Q = 0 over C_Q from the polished heat-limited optimum.
+
+    None when that polish did not succeed by the indirect method.
+    """
+    from ..problem.ascent import ascent_problem
+    from ..solvers import indirect
+
+    if not con.success or con.method == "direct":
+        return None
+    return indirect.search_lambda_q_zero(ascent_problem(unconstrained_case), con)
+
+
+#: Estimated CPU seconds of each kind of task (measured on the idle 2-core machine,
+#: 0.1.0); they only order the ready tasks (the longest chain of work first).
+TASK_COST_S = {"base": 0.5, "frontier": 5.0, "trade_low": 9.0, "trade_top": 3.0,
+               "config": 0.2, "carpet": 1.0, "fd": 0.3, "polish": 0.5, "lambda_q": 5.5}
+
+
+def base_name(heat: str) -> str:
+    """Node name of the baseline solve of heat case ``heat``."""
+    return f"base:{heat}"
+
+
+def polish_name(heat: str) -> str:
+    """Node name of the indirect polish of the baseline of ``heat``."""
+    return f"polish:{heat}"
+
+
+def carpet_names() -> list[str]:
+    """Node names of the carpet columns (heat case by heat case, C_D0 levels in order)."""
+    return [f"carpet:{h}:{i}" for h in HEAT_CASES for i in range(len(CARPET_CD0))]
+
+
+TRADE_NAMES = ("trade_top", "trade_low")
+
+
+def carpet_rows(values: dict[str, Any]) -> dict[str, list[dict]]:
+    """``{heat: rows}`` of the carpet grid from the finished nodes."""
+    out: dict[str, list[dict]] = {h: [] for h in HEAT_CASES}
+    for name in carpet_names():
+        out[name.split(":")[1]].extend(values[name])
+    return out
+
+
+def heat_trade(values: dict[str, Any]) -> list[dict]:
+    """The payload / heat-load trade points from the finished nodes (both walks merged)."""
+    return merge_trade(values["trade_top"], values["trade_low"][1])
+
+
+def study_nodes(indirect_available: bool = True) -> dict[str, Node]:
+    """Every task of the study as a graph: what each needs, its estimated cost and its stage.
+
+    The frontier (minimum heat load) needs no other solve, so it starts with
+    the baselines; every walk starts from the baseline of its heat case; the
+    indirect polish of each baseline runs beside the studies.
+    """
+    heats = list(HEAT_CASES)
+    unc = base_name("unconstrained")
+    n: dict[str, Node] = {}
+    for h in heats:
+        n[base_name(h)] = Node(_task_cold, (config_case("baseline", h),),
+                               cost=TASK_COST_S["base"], group="baselines")
+    n["frontier"] = Node(frontier_solve, (config_case("baseline", "unconstrained"),),
+                         cost=TASK_COST_S["frontier"], group="studies")
+    n["trade_low"] = Node(trade_from_frontier, lambda v: (v[unc], v["frontier"]),
+                          (unc, "frontier"), TASK_COST_S["trade_low"], "studies")
+    n["trade_top"] = Node(trade_from_top, lambda v: (v[unc],), (unc,),
+                          TASK_COST_S["trade_top"], "studies")
+    for h in heats:
+        b = base_name(h)
+        for cfg in CONFIGS:
+            if cfg != "baseline":
+                target = config_case(cfg, h)
+                n[f"config:{h}:{cfg}"] = Node(
+                    _task_walk, lambda v, b=b, c=target: (v[b], c), (b,),
+                    TASK_COST_S["config"], "studies")
+        for i, cd0 in enumerate(CARPET_CD0):
+            n[f"carpet:{h}:{i}"] = Node(_task_carpet_column, lambda v, b=b, h=h, c=cd0:
+                                        (v[b], h, c), (b,), TASK_COST_S["carpet"], "studies")
+        for key in VEHICLE_PARAMETERS:
+            n[f"fd:{h}:{key}"] = Node(_task_fd, lambda v, b=b, k=key: (v[b], k, FD_RELATIVE_STEP),
+                                      (b,), TASK_COST_S["fd"], "studies")
+        if indirect_available:
+            n[polish_name(h)] = Node(_task_polish, lambda v, b=b: (v[b],), (b,),
+                                     TASK_COST_S["polish"], "indirect")
+    if indirect_available:
+        con = polish_name("constrained")
+        n["lambda_q"] = Node(_task_lambda_q, lambda v: (v[unc].case, v[con]), (unc, con),
+                             TASK_COST_S["lambda_q"], "indirect")
+    return n
+
+
 @dataclass
 class Study:
     """What :func:`run_study` computed: the results dict and the solutions behind it.
@@ -113,81 +216,58 @@ class Study:
         ``{heat: Solution}``: the baselines from cold starts.
     indirect : dict
         ``{heat: Solution}``: the indirect polish of each baseline (may be empty).
+    outputs : dict
+        The values of the extra nodes given to :func:`run_study` (e.g. figure paths).
     """
 
     results: dict
     solutions: dict[str, dict[str, Solution]]
     base: dict[str, Solution]
     indirect: dict[str, Solution] = field(default_factory=dict)
+    outputs: dict[str, Any] = field(default_factory=dict)
 
 
-def run_study(jobs: int = 1, progress: bool = True) -> Study:
+def _indirect_available() -> str | None:
+    """None when the indirect solver imports, else why not."""
+    try:
+        from ..solvers import indirect  # noqa: F401
+    except ImportError as exc:
+        return str(exc)
+    return None
+
+
+def run_study(jobs: int = 1, progress: bool = True,
+              extra: Mapping[str, Node] | None = None) -> Study:
     """Run the seed's study and return it; nothing is written (the report renders it).
 
-    ``jobs`` worker processes solve the independent tasks; the numbers do not
-    depend on it.  ``results["timing_s"]`` holds the wall time of each stage.
+    ``jobs`` worker processes run the tasks of :func:`study_nodes` (and the
+    ``extra`` nodes, e.g. the report's figures, which may depend on them), each
+    as soon as what it needs is done; the numbers do not depend on ``jobs``.
+    ``results["timing_s"]`` holds each stage's wall time (from its first task's
+    start to its last task's end; the stages overlap) and
+    ``results["timing_cpu_s"]`` its CPU seconds.
     """
-    timing: dict[str, float] = {}
     t_all = time.perf_counter()
+    why_not = _indirect_available()
+    nodes = study_nodes(indirect_available=why_not is None)
+    nodes.update(extra or {})
+    bar = Progress(len(nodes), "reproduce", enabled=progress)
+    run = run_graph(nodes, jobs, bar)
+    v = run.values
+    timing = run.group_wall_s(nodes)
+    cpu = run.group_cpu_s(nodes)
 
-    def stage(name: str, fn: Callable[[], Any]) -> Any:
-        t0 = time.perf_counter()
-        value = fn()
-        timing[name] = time.perf_counter() - t0
-        return value
-
-    # 1. baselines ---------------------------------------------------------------
     heats = list(HEAT_CASES)
-    bar = Progress(len(heats), "baselines", enabled=progress)
-    bases = stage("baselines", lambda: run_tasks(
-        [(_task_cold, (config_case("baseline", h),)) for h in heats], jobs, bar))
-    base = dict(zip(heats, bases, strict=True))
-
-    # 2. studies -----------------------------------------------------------------
-    tasks: list[tuple[Callable, tuple]] = []
-    labels: list[tuple] = []
-    tasks.append((trade_from_frontier, (base["unconstrained"],)))
-    labels.append(("trade_frontier",))
-    tasks.append((trade_from_top, (base["unconstrained"],)))
-    labels.append(("trade_top",))
-    for h in heats:
-        for cfg in CONFIGS:
-            if cfg != "baseline":
-                tasks.append((_task_walk, (base[h], config_case(cfg, h))))
-                labels.append(("config", h, cfg))
-    for h in heats:
-        for cd0 in CARPET_CD0:
-            tasks.append((_task_carpet_column, (base[h], h, cd0)))
-            labels.append(("carpet", h, cd0))
-    for h in heats:
-        for key in VEHICLE_PARAMETERS:
-            tasks.append((_task_fd, (base[h], key, FD_RELATIVE_STEP)))
-            labels.append(("fd", h, key))
-    bar = Progress(len(tasks), "studies", enabled=progress)
-    results = stage("studies", lambda: run_tasks(tasks, jobs, bar))
-
-    solutions: dict[str, dict[str, Solution]] = {h: {"baseline": base[h]} for h in heats}
-    walks: dict[str, dict[str, list]] = {h: {} for h in heats}
-    carpet: dict[str, list[dict]] = {h: [] for h in heats}
-    fd: dict[str, dict[str, tuple]] = {h: {} for h in heats}
-    trade_top: list[dict] = []
-    trade_low: list[dict] = []
-    frontier: dict = {}
-    for lab, res in zip(labels, results, strict=True):
-        if lab[0] == "trade_top":
-            trade_top = res
-        elif lab[0] == "trade_frontier":
-            frontier, trade_low = res
-        elif lab[0] == "config":
-            solutions[lab[1]][lab[2]] = res[0]
-            walks[lab[1]][lab[2]] = res[1]
-        elif lab[0] == "carpet":
-            carpet[lab[1]].extend(res)
-        else:
-            fd[lab[1]][lab[2]] = res
-
-    # 3. indirect polish (the seed's method) -------------------------------------
-    indirect = stage("indirect", lambda: _indirect_stage(base))
+    base = {h: v[base_name(h)] for h in heats}
+    solutions: dict[str, dict[str, Solution]] = {
+        h: {"baseline": base[h], **{cfg: v[f"config:{h}:{cfg}"][0] for cfg in CONFIGS
+                                    if cfg != "baseline"}} for h in heats}
+    walks = {h: {cfg: v[f"config:{h}:{cfg}"][1] for cfg in CONFIGS if cfg != "baseline"}
+             for h in heats}
+    fd = {h: {key: v[f"fd:{h}:{key}"] for key in VEHICLE_PARAMETERS} for h in heats}
+    frontier, _low = v["trade_low"]
+    indirect = (_indirect_summary(base, v) if why_not is None
+                else {"summary": {"available": False, "reason": why_not}})
 
     # Tables ---------------------------------------------------------------------
     t1 = table1()
@@ -210,18 +290,20 @@ def run_study(jobs: int = 1, progress: bool = True) -> Study:
         "efficiency_sensitivities": eff_sens,
         "trajectory_averages": averages,
         "adjoint_sensitivities": adjoint,
-        "heat_trade": merge_trade(trade_top, trade_low),
+        "heat_trade": heat_trade(v),
         "heat_frontier": frontier,
-        "carpet": carpet,
+        "carpet": carpet_rows(v),
         "baseline": {h: base[h].summary() for h in heats},
         "walks": walks,
         "indirect": indirect.get("summary", {}),
         "jobs": jobs,
         "timing_s": timing,
+        "timing_cpu_s": cpu,
     }
     timing["total"] = time.perf_counter() - t_all
     return Study(results=results_json, solutions=solutions, base=base,
-                 indirect=indirect.get("solutions", {}))
+                 indirect=indirect.get("solutions", {}),
+                 outputs={k: v[k] for k in (extra or {})})
 
 
 def _local_s4(sol: Solution) -> float | None:
@@ -259,33 +341,25 @@ def _adjoint_table(sol: Solution, fd: dict[str, tuple]) -> dict[str, dict]:
     return table
 
 
-def _indirect_stage(base: dict[str, Solution]) -> dict:
-    """The seed's method on both baselines: polish, and the lambda_Q = 0 search (A.2).
+def _indirect_summary(base: dict[str, Solution], values: dict[str, Any]) -> dict:
+    """The seed's method on both baselines: the polish, and the lambda_Q = 0 search (A.2).
 
     The search starts from the heat-limited optimum (C_Q = 66.56) and moves
     C_Q until the constant adjoint lambda_Q vanishes: the heat-unconstrained
     optimum, which the seed found near C_Q = 142 with lambda_Q of order 1e-7.
     """
-    try:
-        from ..solvers import indirect
-    except ImportError as exc:
-        return {"summary": {"available": False, "reason": str(exc)}}
-    from ..problem.ascent import ascent_problem
-    from ..solvers.driver import solve as _solve
-
     out: dict[str, Any] = {"solutions": {}, "summary": {"available": True}}
     for h, sol in base.items():
-        pol = _solve(sol.case, method="auto", guess=sol)
+        pol = values[polish_name(h)]
         out["solutions"][h] = pol
         sm = pol.summary()
         out["summary"][h] = {"status": sm["status"], "method": sm["method"],
                              "message": sm["message"], "W_ratio": sm["W_ratio"],
                              "direct_W_ratio": sol.summary()["W_ratio"],
                              "lambda_Q": pol.info.get("lambda_Q"), "C_Q": sm["Q"]}
-    con = out["solutions"].get("constrained")
-    if con is not None and con.success and con.method != "direct":
-        unc_case = base["unconstrained"].case
-        found = indirect.search_lambda_q_zero(ascent_problem(unc_case), con)
+    found = values.get("lambda_q")
+    if found is not None:
+        con = out["solutions"]["constrained"]
         sm = found.summary()
         out["summary"]["lambda_Q_search"] = {
             "status": sm["status"], "message": sm["message"], "start_C_Q": float(con.x[4, -1]),
@@ -296,4 +370,5 @@ def _indirect_stage(base: dict[str, Solution]) -> dict:
     return out
 
 
-__all__ = ["Study", "run_study"]
+__all__ = ["TASK_COST_S", "TRADE_NAMES", "Study", "base_name", "carpet_names", "carpet_rows",
+           "heat_trade", "polish_name", "run_study", "study_nodes"]

@@ -32,6 +32,15 @@ TRADE_STEP = 0.05
 #: failure at the limit itself (e.g. a re-simulation check), not a too-long step.
 TRADE_MIN_STEP = 0.25
 
+#: Uniform mesh (intervals) on which every trade point starts from its neighbour's
+#: trajectory, as a cold start's first screening does (``DirectOptions.screen_intervals``):
+#: a neighbour's own mesh history can be much finer than the point needs.  The frontier
+#: (minimum heat load, a bang-bang control) ends on 69 intervals, and the walk up from it
+#: started every point there: 7.2 s CPU for its 9 points against 2.2 s from 12 intervals,
+#: W(tf)/W0 within 2.3e-9 of each other (each point's mesh then refines as it needs;
+#: measured on the baseline, a loaded 2-core machine).
+TRADE_START_INTERVALS = 12
+
 #: Fraction of the unconstrained heat load where the walk down from the unconstrained
 #: optimum meets the walk up from the frontier.
 SPLIT_FRACTION = 0.4
@@ -78,7 +87,8 @@ def walk_limits(start: Solution, limits: Sequence[float], q_unc: float) -> list[
     for limit in limits:
         target = case_with(start.case, {"mission.heat_load_max_BTU_ft2": limit,
                                         "mission.objective": "max-final-weight"})
-        sol = walk(current, target, min_step=TRADE_MIN_STEP).solution
+        sol = walk(current, target, min_step=TRADE_MIN_STEP,
+                   start_intervals=TRADE_START_INTERVALS).solution
         points.append(trade_point(sol, limit, q_unc, "limit"))
         if sol.success:
             current = sol
@@ -93,15 +103,23 @@ def trade_from_top(unconstrained: Solution) -> list[dict]:
             + walk_limits(unconstrained, limits, q_unc))
 
 
-def trade_from_frontier(unconstrained: Solution) -> tuple[dict, list[dict]]:
+def frontier_solve(case: Case) -> Solution:
+    """The minimum-heat-load solve of ``case`` (cold; it needs no other solution)."""
+    return solve(frontier_case(case))
+
+
+def trade_from_frontier(unconstrained: Solution, low: Solution | None = None
+                        ) -> tuple[dict, list[dict]]:
     """The frontier (minimum heat load) and the limits up to ``SPLIT_FRACTION`` of ``q_unc``.
 
-    Returns ``(frontier, points)``; ``frontier`` is the minimum-heat-load
-    solve's summary (status, message, heat load, W(tf)/W0), and ``points``
-    start with the frontier itself.
+    ``low`` is the frontier solve (:func:`frontier_solve` of the unconstrained
+    case; solved here when not given).  Returns ``(frontier, points)``;
+    ``frontier`` is the minimum-heat-load solve's summary (status, message,
+    heat load, W(tf)/W0), and ``points`` start with the frontier itself.
     """
     q_unc = unconstrained.summary()["heat_load_BTU_ft2"]
-    low = solve(frontier_case(unconstrained.case))
+    if low is None:
+        low = frontier_solve(unconstrained.case)
     sm = low.summary()
     frontier = {k: sm[k] for k in ("status", "message", "heat_load_BTU_ft2", "W_ratio", "tf_s")}
     if not low.success:
@@ -120,5 +138,5 @@ def merge_trade(top: list[dict], bottom: list[dict]) -> list[dict]:
     return sorted(pts, key=lambda p: -(p["heat_load_limit_BTU_ft2"] or math.inf))
 
 
-__all__ = ["frontier_case", "geometric_limits", "merge_trade", "trade_from_frontier",
-           "trade_from_top", "trade_point", "walk_limits"]
+__all__ = ["frontier_case", "frontier_solve", "geometric_limits", "merge_trade",
+           "trade_from_frontier", "trade_from_top", "trade_point", "walk_limits"]

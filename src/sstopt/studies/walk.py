@@ -10,11 +10,13 @@ success.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
 from ..config.case import Case
 from ..config.loader import case_to_dict, case_with
+from ..problem.ocp import InitialGuess
 from ..solution import Solution
 from ..solvers import solve
 from ..solvers.stepping import StepControl, Trial, walk_path
@@ -44,7 +46,18 @@ def _numeric_differences(a: Case, b: Case) -> dict[str, tuple[float, float]]:
     return out
 
 
-def walk(start: Solution, target: Case, *, min_step: float = 1.0 / 16.0) -> WalkResult:
+def on_mesh(sol: Solution, intervals: int) -> InitialGuess:
+    """``sol``'s trajectory as a warm start that begins on ``intervals`` uniform intervals.
+
+    A :class:`Solution` guess makes the direct solver start on the
+    last-but-one mesh of its solve; this guess carries the mesh hint
+    ``(intervals, intervals)`` instead (:attr:`InitialGuess.meshes`).
+    """
+    return dataclasses.replace(sol.as_guess(), meshes=(intervals, intervals))
+
+
+def walk(start: Solution, target: Case, *, min_step: float = 1.0 / 16.0,
+         start_intervals: int | None = None) -> WalkResult:
     """Continue ``start`` to ``target`` by warm-started solves of intermediate cases.
 
     Every numeric configuration value that differs between ``start.case``
@@ -53,6 +66,9 @@ def walk(start: Solution, target: Case, *, min_step: float = 1.0 / 16.0) -> Walk
     start) take the target's value from the first step.  A failed step is
     halved, down to ``min_step``; a successful one doubles.  The last step
     (the target itself) falls back to a cold start if it still fails.
+    With ``start_intervals``, every step starts from the last solution's
+    trajectory on that many uniform intervals (:func:`on_mesh`) instead of
+    on its last-but-one mesh.
     """
     diffs = _numeric_differences(start.case, target)
     log: list[dict] = []
@@ -62,7 +78,8 @@ def walk(start: Solution, target: Case, *, min_step: float = 1.0 / 16.0) -> Walk
         case = target if f >= 1.0 else case_with(
             target, {k: a + f * (b - a) for k, (a, b) in diffs.items()})
         t0 = time.perf_counter()
-        sol = solve(case, guess=current, cold_fallback=f >= 1.0 and trial.last_chance)
+        guess = current if start_intervals is None else on_mesh(current, start_intervals)
+        sol = solve(case, guess=guess, cold_fallback=f >= 1.0 and trial.last_chance)
         log.append({"fraction": f, "status": sol.status, "W_ratio": _w(sol),
                     "seconds": time.perf_counter() - t0})
         return sol.success, 0.0, sol
