@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..config.case import Case, get_dotted
-from ..config.loader import case_with
+from ..config.loader import case_to_dict, case_with
 from ..problem.ascent import VEHICLE_PARAMETERS
 from ..solution import Solution
 from ..solvers import solve
@@ -81,16 +81,29 @@ def _task_fd(start: Solution, key: str, step: float) -> tuple[float, float, str]
     return (W[0] - W[1]) / (2 * h), h, statuses
 
 
-def _task_carpet_column(start: Solution, heat: str, cd0: float) -> list[dict]:
-    """One C_D0 column of the carpet grid, walking C3 down from the baseline value."""
+def carpet_case(base: Case, cd0: float, factor: float) -> Case:
+    """The carpet point ``(C_D0, C3 factor)`` of the baseline case ``base``."""
+    c3_base = base.vehicle.propulsion.C3_per_ft
+    return case_with(base, {"vehicle.aero.CD0": cd0,
+                            "vehicle.propulsion.C3_per_ft": c3_base * factor})
+
+
+def _task_carpet_column(start: Solution, heat: str, cd0: float,
+                        first: Solution | None = None) -> list[dict]:
+    """One C_D0 column of the carpet grid, walking C3 down from the baseline value.
+
+    ``first``: the solution of the column's first point when the matrix has
+    solved that very case already (the baseline itself, or the high-L/D walk
+    from the baseline: :func:`_matrix_config`).
+    """
     rows = []
     current = start
-    c3_base = start.case.vehicle.propulsion.C3_per_ft
     for factor in CARPET_C3_FACTORS:
-        target = case_with(start.case, {"vehicle.aero.CD0": cd0,
-                                        "vehicle.propulsion.C3_per_ft": c3_base * factor})
-        res = walk(current, target)
-        sol = res.solution
+        target = carpet_case(start.case, cd0, factor)
+        if first is not None and factor == 1.0:
+            sol = first
+        else:
+            sol = walk(current, target).solution
         eff = initial_efficiency(target)
         rows.append({"heat": heat, "CD0": cd0, "C3_factor": factor, "SFC0": eff["SFC0"],
                      "TW0": eff["TW0"], "LD0": eff["LD0"], "TWxLD0": eff["TW0"] * eff["LD0"],
@@ -122,10 +135,11 @@ def _task_lambda_q(unconstrained_case: Case, con: Solution) -> Solution | None:
     return indirect.search_lambda_q_zero(ascent_problem(unconstrained_case), con)
 
 
-#: Estimated CPU seconds of each kind of task (measured on the idle 2-core machine,
-#: 0.1.0); they only order the ready tasks (the longest chain of work first).
-TASK_COST_S = {"base": 0.5, "frontier": 5.0, "trade_low": 9.0, "trade_top": 3.0,
-               "config": 0.2, "carpet": 1.0, "fd": 0.3, "polish": 0.5, "lambda_q": 5.5}
+#: Estimated CPU seconds of each kind of task (measured with a warm compile cache on the
+#: shared 2-core machine); they only order the ready tasks (the longest chain of work
+#: first: the heat-limited baseline, its polish and the lambda_Q search, then the frontier).
+TASK_COST_S = {"base": 0.4, "frontier": 2.7, "trade_low": 1.9, "trade_top": 2.5,
+               "config": 0.25, "carpet": 0.5, "fd": 0.2, "polish": 0.45, "lambda_q": 6.0}
 
 
 def base_name(heat: str) -> str:
@@ -187,8 +201,12 @@ def study_nodes(indirect_available: bool = True) -> dict[str, Node]:
                     _task_walk, lambda v, b=b, c=target: (v[b], c), (b,),
                     TASK_COST_S["config"], "studies")
         for i, cd0 in enumerate(CARPET_CD0):
-            n[f"carpet:{h}:{i}"] = Node(_task_carpet_column, lambda v, b=b, h=h, c=cd0:
-                                        (v[b], h, c), (b,), TASK_COST_S["carpet"], "studies")
+            same = _matrix_config(carpet_case(config_case("baseline", h), cd0, 1.0), h)
+            node = {None: None, "baseline": b}.get(same, f"config:{h}:{same}")
+            n[f"carpet:{h}:{i}"] = Node(
+                _task_carpet_column, lambda v, b=b, h=h, c=cd0, f=node:
+                (v[b], h, c, None if f is None else (v[f] if f == b else v[f][0])),
+                (b,) if node in (None, b) else (b, node), TASK_COST_S["carpet"], "studies")
         for key in VEHICLE_PARAMETERS:
             n[f"fd:{h}:{key}"] = Node(_task_fd, lambda v, b=b, k=key: (v[b], k, FD_RELATIVE_STEP),
                                       (b,), TASK_COST_S["fd"], "studies")
@@ -197,9 +215,24 @@ def study_nodes(indirect_available: bool = True) -> dict[str, Node]:
                                      TASK_COST_S["polish"], "indirect")
     if indirect_available:
         con = polish_name("constrained")
-        n["lambda_q"] = Node(_task_lambda_q, lambda v: (v[unc].case, v[con]), (unc, con),
+        unc_case = config_case("baseline", "unconstrained")
+        n["lambda_q"] = Node(_task_lambda_q, lambda v: (unc_case, v[con]), (con,),
                              TASK_COST_S["lambda_q"], "indirect")
     return n
+
+
+def _matrix_config(case: Case, heat: str) -> str | None:
+    """The configuration of the matrix whose case (in ``heat``) is ``case``, but for its name.
+
+    Such a carpet point is the same walk from the same baseline as the
+    configuration's, or (the baseline) its start: it is not solved twice.
+    """
+    flat = {k: v for k, v in case_to_dict(case, flat=True).items() if k != "name"}
+    for cfg in CONFIGS:
+        other = case_to_dict(config_case(cfg, heat), flat=True)
+        if {k: v for k, v in other.items() if k != "name"} == flat:
+            return cfg
+    return None
 
 
 @dataclass
