@@ -402,3 +402,26 @@ def test_every_worker_lost_stops_with_a_message(sweep_file, tmp_path, external_c
     assert "Traceback" not in err
     rows, _ = results(db)
     assert any(r["status"] == "optimal" for r in rows.values())
+
+
+def test_batches_are_small_near_the_end_and_single_for_small_sweeps():
+    from sstopt.studies.sweep.runner import MAX_BATCH, batch_size
+
+    assert batch_size(100, 2) == MAX_BATCH           # a large sweep: full batches
+    assert batch_size(6, 2) == 1 and batch_size(6, 1) == 1
+    assert [batch_size(n, 2) for n in (24, 16, 15, 8, 7, 1, 0)] == [3, 2, 1, 1, 1, 1, 1]
+
+
+def test_solve_cases_solves_each_case_of_a_batch_from_its_own_guess(reference):
+    """One task, two cases: a cold one and one warm-started from the first's trajectory."""
+    from sstopt.studies.sweep.runner import solve_cases
+
+    _run, rows, _n, db = reference
+    spec = load_sweep(db.parent / "small.toml")
+    a, b = spec.cases[0], spec.cases[1]
+    (first,) = solve_cases([(a.inputs, None, None)])
+    out = solve_cases([(a.inputs, None, None), (b.inputs, first["trajectory"], first["meshes"])])
+    first, second = out
+    assert [r["status"] for r in out] == ["optimal", "optimal"]
+    for case, r in ((a, first), (b, second)):
+        assert r["summary"]["W_ratio"] == pytest.approx(rows[case.case_id]["W_ratio"], abs=W_TOL)

@@ -2,10 +2,11 @@
 
 The driver (this process) owns the database and the order of work; the
 workers (a :class:`distributed.LocalCluster` of single-threaded processes, or
-any existing cluster given by its scheduler address) solve one case per task
-with :func:`solve_case`.  Tasks are submitted a few at a time (two per worker
-thread): whenever one finishes, its result is written (one transaction) and
-the next case is chosen as the pending case nearest, in the normalised
+any existing cluster given by its scheduler address) solve a few cases per task
+(:func:`solve_cases`, up to :data:`MAX_BATCH`, one case each near the end).
+Tasks are submitted a few at a time (two per worker thread): whenever one
+finishes, its results are written (one transaction: all of them or none) and
+each next case is chosen as the pending case nearest, in the normalised
 parameter space, to a case already solved to optimality; that neighbour's
 stored trajectory (a compact float32 guess, never a pickled ``Solution``)
 and its mesh history start the solve.  The first cases, with no neighbour
@@ -36,7 +37,8 @@ from .cluster import ClusterLost, WorkerWatch, connect_scheduler
 from .spec import SweepError, SweepSpec
 from .store import SweepStore, decode_trajectory, encode_trajectory, worker_label
 
-__all__ = ["ClusterLost", "CompactGuess", "SweepRun", "run_sweep", "solve_case"]
+__all__ = ["MAX_BATCH", "ClusterLost", "CompactGuess", "SweepRun", "batch_size", "run_sweep",
+           "solve_case", "solve_cases"]
 
 log = logging.getLogger(__name__)
 
@@ -107,6 +109,33 @@ def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes |
     out["cpu_s"] = time.process_time() - c0
     out["worker_rss_mb"] = _rss_mb()
     return out
+
+
+def solve_cases(batch: list[tuple[Mapping[str, Any], bytes | None, list[int] | None]],
+                method: str = "direct") -> list[dict[str, Any]]:
+    """Solve several cases in one task, one after the other: :func:`solve_case` of each.
+
+    ``batch`` holds ``(inputs, guess, meshes)`` per case, each with its own
+    warm-start neighbour, as :func:`solve_case` takes them.  One task for a few
+    cases spares the scheduler's per-task work (:data:`MAX_BATCH`).
+    """
+    return [solve_case(inputs, method, guess, meshes) for inputs, guess, meshes in batch]
+
+
+def batch_size(remaining: int, threads: int) -> int:
+    """Cases per task: up to :data:`MAX_BATCH`, fewer near the end (a balanced tail).
+
+    A quarter of the remaining cases per worker thread, so that the last tasks
+    are short; small sweeps get one case per task.
+    """
+    return max(1, min(MAX_BATCH, remaining // (4 * max(1, threads))))
+
+
+#: Most cases per Dask task.  The scheduler of a local cluster spends about 21 ms of
+#: CPU per task in the driver process (a 100-case sweep on 2 workers: 2.1 s against
+#: 14.4 s of solving, on the workers' own 2 cores); four cases per task cut that by
+#: four, while the last tasks of a sweep stay short (:func:`batch_size`).
+MAX_BATCH = 4
 
 
 def _rss_mb() -> float | None:
@@ -453,28 +482,40 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
     ok = counts0.get("optimal", 0)
     bad = run.n_previously_finished - ok
     ac = as_completed()
-    inflight: dict[Any, tuple[int, str | None]] = {}
+    inflight: dict[Any, list[tuple[int, str | None]]] = {}
     t_first = time.perf_counter()
     n_sub = 0
+    n_left = len(todo)
 
     def fill() -> None:
         nonlocal n_sub
         threads = _nthreads(client)
         while len(inflight) < 2 * threads:
             # cold starts (no neighbour yet) one per worker thread; queue only warm ones
-            cold = sum(nb is None for _, nb in inflight.values())
+            cold = sum(nb is None for members in inflight.values() for _, nb in members)
             if cold >= threads and not planner.has_warm():
                 return
-            try:
-                i, nb = planner.next()
-            except StopIteration:
+            members: list[tuple[int, str | None]] = []
+            batch = []
+            for _ in range(batch_size(n_left, threads)):
+                if members and not planner.has_warm():
+                    break                 # a cold start goes alone
+                try:
+                    i, nb = planner.next()
+                except StopIteration:
+                    break
+                cid = todo[i][0]
+                nb_id, blob, meshes = (None, None, None) if nb is None else nb
+                members.append((i, nb_id))
+                batch.append((store.inputs(cid), blob, meshes))
+                if nb is None:
+                    break
+            if not members:
                 return
-            cid = todo[i][0]
-            blob, meshes, nb_id = (None, None, None) if nb is None else (nb[1], nb[2], nb[0])
             n_sub += 1
-            fut = client.submit(solve_case, store.inputs(cid), spec.method, blob, meshes,
-                                pure=False, key=f"sstopt-sweep-{cid[:12]}-{token}-{n_sub}")
-            inflight[fut] = (i, nb_id)
+            key = f"sstopt-sweep-{todo[members[0][0]][0][:12]}-{token}-{n_sub}"
+            fut = client.submit(solve_cases, batch, spec.method, pure=False, key=key)
+            inflight[fut] = members
             ac.add(fut)
 
     watch = WorkerWatch(client)
@@ -491,30 +532,35 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
     try:
         fill()
         for fut in completed():
-            i, nb_id = inflight.pop(fut)
-            cid = todo[i][0]
+            members = inflight.pop(fut)
             try:
-                res = fut.result()
+                results = fut.result()
             except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: retried next run
-                res = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+                results = [{"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+                           for _ in members]
             fut.release()
-            res["warm_from"] = nb_id
-            store.record(cid, res)
-            run.n_solved += 1
-            run.warm_started += nb_id is not None
-            if res.get("worker") and res.get("worker_rss_mb") is not None:
-                w = res["worker"]
-                run.worker_rss_mb[w] = max(run.worker_rss_mb.get(w, 0.0), res["worker_rss_mb"])
-            if res["status"] == "optimal":
-                if warm and res.get("trajectory"):
-                    planner.add_finished(planner.unit[i], cid, res["trajectory"],
-                                         res.get("meshes"))
-                ok += 1
-            else:
-                bad += 1
-            if bar is not None:
-                bar.set_postfix_str(f"optimal {ok}, other {bad}", refresh=False)
-                bar.update(1)
+            with store.transaction():      # a task's cases are written together, or none
+                for (i, nb_id), res in zip(members, results, strict=True):
+                    res["warm_from"] = nb_id
+                    store.record(todo[i][0], res)
+            n_left -= len(members)
+            for (i, nb_id), res in zip(members, results, strict=True):
+                run.n_solved += 1
+                run.warm_started += nb_id is not None
+                if res.get("worker") and res.get("worker_rss_mb") is not None:
+                    w = res["worker"]
+                    run.worker_rss_mb[w] = max(run.worker_rss_mb.get(w, 0.0),
+                                               res["worker_rss_mb"])
+                if res["status"] == "optimal":
+                    if warm and res.get("trajectory"):
+                        planner.add_finished(planner.unit[i], todo[i][0], res["trajectory"],
+                                             res.get("meshes"))
+                    ok += 1
+                else:
+                    bad += 1
+                if bar is not None:
+                    bar.set_postfix_str(f"optimal {ok}, other {bad}", refresh=False)
+                    bar.update(1)
             fill()
     except BaseException:
         for fut in list(inflight):
