@@ -156,10 +156,14 @@ class AutoSolver:
     def solve(self, problem: OptimalControlProblem, guess=None, *,
               cold_fallback: bool = True) -> Solution:
         """Solve directly, then polish (see :func:`sstopt.solvers.indirect.polish`)."""
-        from .indirect import polish  # noqa: PLC0415
-
         direct = DirectCollocation(self.options.direct).solve(problem, guess,
                                                               cold_fallback=cold_fallback)
+        return self.polish(direct)
+
+    def polish(self, direct: Solution) -> Solution:
+        """The second stage alone: polish a direct solution (e.g. one solved before)."""
+        from .indirect import polish  # noqa: PLC0415
+
         why = indirect_unsupported(direct.problem)
         if why is not None:
             out = dataclasses.replace(direct, method=self.method)

@@ -116,10 +116,17 @@ def _task_carpet_column(start: Solution, heat: str, cd0: float,
 
 # ---------------------------------------------------------------------------
 def _task_polish(sol: Solution) -> Solution:
-    """The seed's indirect method on a direct optimum (method "auto", from ``sol``)."""
-    from ..solvers.driver import solve as _solve
+    """The seed's indirect method on a direct optimum: the polish stage of method "auto".
 
-    return _solve(sol.case, method="auto", guess=sol)
+    ``sol`` is the direct optimum itself, so the direct stage of "auto" (a
+    warm start from ``sol``, which lands on ``sol`` again: W(tf)/W0 within
+    5e-11) is not run again.
+    """
+    from ..solvers.driver import AutoOptions, AutoSolver, guarded
+
+    section = getattr(sol.case, "solver", None)
+    options = AutoOptions.from_solver_section(section) if section is not None else AutoOptions()
+    return guarded(lambda: AutoSolver(options).polish(sol), sol.problem, AutoSolver.method)
 
 
 def _task_lambda_q(unconstrained_case: Case, con: Solution) -> Solution | None:
