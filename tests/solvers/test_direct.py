@@ -14,7 +14,7 @@ import pytest
 from sstopt.config.loader import case_with, load_case
 from sstopt.problem import ascent_problem
 from sstopt.seed import seed_results
-from sstopt.solvers import DirectCollocation, solve
+from sstopt.solvers import DirectCollocation, DirectOptions, solve
 from sstopt.solvers.collocation import RadauMesh, transcribe
 from sstopt.solvers.direct import NLP_POINTS, _control_at, _control_polynomials
 
@@ -120,6 +120,20 @@ def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_soluti
     plain = DirectCollocation().solve(ascent_problem(case), guess=s.as_guess())
     assert plain.success and plain.info["log"][0]["start"] == "cold"
     assert plain.summary()["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=1e-8)
+
+
+def test_screening_tolerance_only_on_the_screens(baseline_solution):
+    """Screens solve at screen_nlp_tol, the answer's mesh at nlp_tol; the optimum is the one
+    of screens at nlp_tol (same meshes, W(tf)/W0 within 1e-10)."""
+    s = baseline_solution
+    o = DirectOptions()
+    log = s.info["log"]
+    assert [e["tol"] for e in log if e["stage"].startswith("screen")] == [o.screen_nlp_tol]
+    assert log[-1]["tol"] == o.nlp_tol and log[-1]["stage"] == "refine"
+    strict = DirectCollocation(DirectOptions(screen_nlp_tol=None)).solve(s.problem)
+    assert strict.success and strict.info["meshes"] == s.info["meshes"]
+    assert all(e["tol"] == o.nlp_tol for e in strict.info["log"])
+    assert strict.summary()["W_ratio"] == pytest.approx(s.summary()["W_ratio"], abs=1e-10)
 
 
 def test_control_polynomials_interpolate_and_evaluate_at_once(baseline_solution):

@@ -271,7 +271,8 @@ class Transcription:
         return float(w[self.idx_tf] * pr.tf_guess), w[self.idx_x] * xs, w[self.idx_u] * us
 
     def solve(self, w0: np.ndarray, parameters=None, *, start: str = "cold",
-              lam_w0: np.ndarray | None = None, lam_g0: np.ndarray | None = None) -> NLPResult:
+              lam_w0: np.ndarray | None = None, lam_g0: np.ndarray | None = None,
+              tol: float | None = None) -> NLPResult:
         """Solve the NLP from ``w0`` (clipped into the bounds) at ``parameters``.
 
         ``parameters`` defaults to the problem's own parameter values.
@@ -279,6 +280,7 @@ class Transcription:
         ``"cold"`` (IPOPT's default, from the point ``w0``) or ``"primal-dual"``
         (``w0``, ``lam_w0`` and ``lam_g0`` are an optimum of this same NLP at
         other parameters or bounds: IPOPT's warm-start initialisation).
+        ``tol`` replaces the transcription's IPOPT tolerance for this solve.
         """
         lbx, ubx, lbg, ubg = self.bounds()
         w0 = np.clip(w0, lbx, ubx)
@@ -287,7 +289,7 @@ class Transcription:
         args = dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
         if start == "primal-dual":
             args.update(lam_x0=lam_w0, lam_g0=lam_g0)
-        solver = self._solver(start)
+        solver = self._solver(start, tol)
         t0 = time.perf_counter()
         out = solver(**args)
         elapsed = time.perf_counter() - t0
@@ -308,15 +310,21 @@ class Transcription:
             solve_s=elapsed,
         )
 
-    def _solver(self, start: str):
-        """The IPOPT solver of this NLP with the options of ``start`` (built once per NLP)."""
-        if start == "cold":
+    def _solver(self, start: str, tol: float | None = None):
+        """The IPOPT solver of this NLP with the options of ``start`` and ``tol`` (built once
+        per NLP and variant)."""
+        base = self.stats["ipopt_options"]
+        if tol == base["ipopt.tol"]:
+            tol = None
+        if start == "cold" and tol is None:
             return self.solver
         info = self.stats["compile"]
         variants = self.stats.setdefault("variants", {})
-        key = (start, bool(info.get("compiled")))
+        key = (start, tol, bool(info.get("compiled")))
         if key not in variants:
-            opts = {**self.stats["ipopt_options"], **START_OPTIONS[start]}
+            opts = {**base, **START_OPTIONS.get(start, {})}
+            if tol is not None:
+                opts["ipopt.tol"] = tol
             variants[key] = compiled.variant("colloc", self.stats["oracle"], info, opts)
         return variants[key]
 

@@ -164,12 +164,13 @@ class DirectCollocation:
         if not o.screen_all and len(starts) > 2:
             starts = [starts[-1], *starts[:-1]]     # the finest screening mesh first
         cap = _cap(problem, o.coarse_tf_cap * max(problem.tf_guess, base.tf))
+        screen_tol = None if o.screen_nlp_tol is None else max(o.screen_nlp_tol, o.nlp_tol)
         candidates: list[tuple[_Level, float]] = []
         failures: list[Solution] = []
         seen: list[float] = []        # objectives of the screened candidates already refined
         for k, (g, n) in enumerate(starts):
             lv, cap_k = self._solve_level(problem, g, RadauMesh.uniform(n, o.degree), cap,
-                                          log, f"screen {k}")
+                                          log, f"screen {k}", tol=screen_tol)
             if lv.res.success:
                 candidates.append((lv, cap_k))
                 if not o.screen_all:
@@ -217,8 +218,8 @@ class DirectCollocation:
             return self._failed(problem, lv)
         return self._refine(problem, [lv], cap, log, points or {})
 
-    def _solve_level(self, problem, g, mesh, cap, log, label,
-                     points=None) -> tuple[_Level, float | None]:
+    def _solve_level(self, problem, g, mesh, cap, log, label, points=None,
+                     tol=None) -> tuple[_Level, float | None]:
         """Solve on one mesh; lift the final-time cap while the answer sits on it.
 
         ``points`` (a warm start's :data:`NLP_POINTS`) holds the primal-dual optima of
@@ -240,13 +241,14 @@ class DirectCollocation:
             build = time.perf_counter() - t0
             point = points.get(tr.key) if points and tr.key is not None else None
             if point is not None:
-                res = tr.solve(point[0], start="primal-dual", lam_w0=point[1], lam_g0=point[2])
-                log.append(_entry(label, mesh, res, build, pr, "primal-dual"))
+                res = tr.solve(point[0], start="primal-dual", lam_w0=point[1], lam_g0=point[2],
+                               tol=tol)
+                log.append(_entry(label, mesh, res, build, pr, "primal-dual", tol or o.nlp_tol))
                 build = 0.0
             if point is None or not res.success:
                 g = g() if callable(g) else g
-                res = tr.solve(tr.pack(g))
-                log.append(_entry(label, mesh, res, build, pr, "cold"))
+                res = tr.solve(tr.pack(g), tol=tol)
+                log.append(_entry(label, mesh, res, build, pr, "cold", tol or o.nlp_tol))
             key, tr = tr.key, tr.solved(res.w)
             lv = _Level(tr, res, key=key)
             if not res.success or cap is None or cap >= problem.tf_upper:
@@ -378,11 +380,12 @@ class DirectCollocation:
         return sol
 
 
-def _entry(label: str, mesh: RadauMesh, res: NLPResult, build: float, pr, start: str) -> dict:
+def _entry(label: str, mesh: RadauMesh, res: NLPResult, build: float, pr, start: str,
+           tol: float) -> dict:
     """The log entry of one NLP solve."""
     return {"stage": label, "intervals": mesh.intervals, "status": res.return_status,
             "iterations": res.iterations, "objective": res.objective, "build_s": build,
-            "solve_s": res.solve_s, "tf_cap": pr.tf_upper, "start": start}
+            "solve_s": res.solve_s, "tf_cap": pr.tf_upper, "start": start, "tol": tol}
 
 
 def _cap(problem: OptimalControlProblem, cap: float) -> float | None:
