@@ -162,7 +162,6 @@ class Transcription:
 
     problem: OptimalControlProblem
     mesh: RadauMesh
-    solver: Any
     n_w: int
     n_g: int
     idx_x: np.ndarray          # (n_x, n_nodes) indices into w of the scaled states
@@ -310,14 +309,21 @@ class Transcription:
             solve_s=elapsed,
         )
 
+    @property
+    def solver(self):
+        """The IPOPT solver of this NLP with its own options (built on first use)."""
+        return self._solver("cold")
+
     def _solver(self, start: str, tol: float | None = None):
-        """The IPOPT solver of this NLP with the options of ``start`` and ``tol`` (built once
-        per NLP and variant)."""
+        """The IPOPT solver of this NLP with the options of ``start`` and ``tol``.
+
+        Built on first use, once per NLP (the cached transcription and every rebinding
+        share ``stats``) and variant: a cold start whose screens run at another
+        tolerance never builds the default one (10 ms symbolic, 2 ms compiled).
+        """
         base = self.stats["ipopt_options"]
         if tol == base["ipopt.tol"]:
             tol = None
-        if start == "cold" and tol is None:
-            return self.solver
         info = self.stats["compile"]
         variants = self.stats.setdefault("variants", {})
         key = (start, tol, bool(info.get("compiled")))
@@ -428,9 +434,7 @@ def transcribe(problem: OptimalControlProblem, mesh: RadauMesh, *, tol: float = 
                          (compile_mode or compiled.default_mode()) == "off")
         hit = _CACHE.get(key)
         if hit is not None:
-            faster = compiled.upgrade("colloc", hit.stats["compile"], hit.stats["ipopt_options"])
-            if faster is not None:
-                hit.solver = faster
+            compiled.upgrade(hit.stats["compile"])     # the next solve then runs compiled
             return _rebind(hit, problem)
     t0 = time.perf_counter()
     tr = _build(problem, mesh, tol=tol, max_iter=max_iter, print_level=print_level, graph=graph,
@@ -578,12 +582,12 @@ def _build(pr: OptimalControlProblem, mesh: RadauMesh, *, tol: float, max_iter: 
 
     opts = _ipopt_options(tol, max_iter, print_level)
     oracle = ca.Function("nlp", [w, p], [J, g], ["x", "p"], ["f", "g"])
-    solver, compile_info = compiled.nlpsol("colloc", oracle, opts, mode=compile_mode)
+    compile_info = compiled.prepare(oracle, mode=compile_mode)   # solvers built on first use
     # Gradient of the terminal part of the Lagrangian (Mayer term and boundary
     # functions) for the costates at t0 and tf.
     terminal = ca.Function("terminal", [w, p, lam_b], [ca.gradient(mayer + b_term, w)])
     return Transcription(
-        problem=pr, mesh=mesh, solver=solver, n_w=n_w, n_g=int(g.shape[0]),
+        problem=pr, mesh=mesh, n_w=n_w, n_g=int(g.shape[0]),
         idx_x=idx_x, idx_u=idx_u, idx_tf=idx_tf, g_cont=g_cont, g_path=g_path,
         n_colloc_rows=n_colloc_rows, build_s=0.0,
         stats={"terminal_gradient": terminal, "compile": compile_info, "ipopt_options": opts,

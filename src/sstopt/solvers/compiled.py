@@ -119,12 +119,22 @@ def nlpsol(name: str, oracle: ca.Function, options: dict, *, mode: str | None = 
     Returns ``(solver, info)``; ``info`` says ``compiled`` (bool), ``key``,
     ``mode`` and, on a miss, ``queued`` or ``compile_s`` (sync mode).
     """
+    info = prepare(oracle, mode=mode)
+    return variant(name, oracle, info, options), info
+
+
+def prepare(oracle: ca.Function, *, mode: str | None = None) -> dict:
+    """What :func:`nlpsol` finds in the cache for ``oracle``, without building a solver.
+
+    Returns ``info`` as :func:`nlpsol` (``compiled`` says the object exists); a miss is
+    compiled now ("sync") or queued ("async").  :func:`variant` then builds solvers.
+    """
     mode = mode or default_mode()
     info: dict = {"compiled": False, "mode": mode}
     cc_id = compiler_identity(compiler()) if mode != "off" else None
     if cc_id is None:
         info["reason"] = "compilation off" if mode == "off" else "no C compiler"
-        return ca.nlpsol(name, "ipopt", oracle, options), info
+        return info
     serialized = oracle.serialize()
     key = cache_key(serialized, cc_id)
     info["key"] = key
@@ -137,51 +147,41 @@ def nlpsol(name: str, oracle: ca.Function, options: dict, *, mode: str | None = 
             info["reason"] = f"compilation failed: {exc}"
         info["compile_s"] = time.perf_counter() - t0
     if so.exists():
-        try:
-            solver = ca.nlpsol(name, "ipopt", str(so), options)
-        except RuntimeError as exc:      # unreadable object: drop it, stay symbolic
-            info["reason"] = f"could not load {so.name}: {str(exc).splitlines()[0]}"
-            so.unlink(missing_ok=True)
-        else:
-            info["compiled"] = True
-            return solver, info
-    if mode == "async" and not so.with_suffix(".failed").exists():
+        info["compiled"] = True
+    elif mode == "async" and not so.with_suffix(".failed").exists():
         info["queued"] = _enqueue(key, serialized)
-    return ca.nlpsol(name, "ipopt", oracle, options), info
+    return info
 
 
 def variant(name: str, oracle: ca.Function, info: dict, options: dict):
-    """The solver of an NLP already built by :func:`nlpsol` (``info``), with other options.
+    """An IPOPT solver of the NLP that :func:`prepare` looked up (``info``), with ``options``.
 
-    Compiled when :func:`nlpsol` found the compiled object (the same key), else symbolic;
-    nothing is compiled or queued.
+    Compiled when its object is in the cache, else symbolic; nothing is compiled or
+    queued here.  An object that cannot be loaded is dropped (``info`` says why).
     """
     if info.get("compiled"):
         so = object_path(info["key"])
         try:
             return ca.nlpsol(name, "ipopt", str(so), options)
-        except RuntimeError:     # removed since: stay symbolic
-            pass
+        except RuntimeError as exc:      # unreadable object: drop it, stay symbolic
+            info.update(compiled=False,
+                        reason=f"could not load {so.name}: {str(exc).splitlines()[0]}")
+            so.unlink(missing_ok=True)
     return ca.nlpsol(name, "ipopt", oracle, options)
 
 
-def upgrade(name: str, info: dict, options: dict):
-    """The compiled solver of a queued NLP once its object exists, else None.
+def upgrade(info: dict) -> bool:
+    """True (and ``info["compiled"]`` set) when a queued NLP's object now exists.
 
     Lets a long-running process (a sweep worker) switch to the compiled
     functions as soon as the background compiler has published them.
     """
     if info.get("compiled") or not info.get("queued"):
-        return None
-    so = object_path(info["key"])
-    if not so.exists():
-        return None
-    try:
-        solver = ca.nlpsol(name, "ipopt", str(so), options)
-    except RuntimeError:
-        return None
+        return False
+    if not object_path(info["key"]).exists():
+        return False
     info.update(compiled=True, queued=False)
-    return solver
+    return True
 
 
 # ----------------------------------------------------------------------
