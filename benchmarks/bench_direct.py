@@ -8,7 +8,8 @@ Cases:
   generic guess (method direct), building every NLP it needs (import time
   excluded), compiled functions off and cached;
 - cold, NLPs built: the same in a process whose NLPs are already built;
-- warm: C_D0 changed by 5 %, started from the baseline solution.
+- warm: C_D0 changed by 5 %, started from the baseline solution (IPOPT from its
+  mesh levels' primal-dual optima), and from its trajectory alone.
 The runs of the compared variants alternate (A B A B ...), so that they share
 the machine's load.  ``--json FILE`` writes every figure.
 
@@ -108,9 +109,17 @@ def main() -> None:
                 rows.setdefault(f"warm start CD0 +5 %, {mode}", []).append(
                     {"wall": time.perf_counter() - w, "cpu": time.process_time() - c,
                      "status": s.status, "W": s.summary()["W_ratio"],
-                     "check": s.timings.get("check", 0.0), "solve": s.timings.get("solve")})
+                     "check": s.timings.get("check", 0.0), "solve": s.timings.get("solve"),
+                     "iterations": s.iterations})
+                # the same from the trajectory alone (no multipliers: IPOPT's default start)
+                w, c = time.perf_counter(), time.process_time()
+                s = solver.solve(prn, guess=base.as_guess())
+                rows.setdefault(f"warm start CD0 +5 %, trajectory only, {mode}", []).append(
+                    {"wall": time.perf_counter() - w, "cpu": time.process_time() - c,
+                     "status": s.status, "W": s.summary()["W_ratio"],
+                     "iterations": s.iterations})
 
-    print(f"{'case':42s} {'median s':>9s} {'min s':>7s} {'max s':>7s} {'cpu s':>7s}  status  "
+    print(f"{'case':52s} {'median s':>9s} {'min s':>7s} {'max s':>7s} {'cpu s':>7s}  status  "
           f"W(tf)/W0")
     report = {}
     for name, rs in rows.items():
@@ -118,7 +127,7 @@ def main() -> None:
         cpus = [r["cpu"] for r in rs if "cpu" in r]
         st = ",".join(sorted({str(r["status"]) for r in rs}))
         cpu = f"{statistics.median(cpus):7.3f}" if cpus else f"{'':7s}"
-        print(f"{name:42s} {statistics.median(walls):9.3f} {min(walls):7.3f} {max(walls):7.3f} "
+        print(f"{name:52s} {statistics.median(walls):9.3f} {min(walls):7.3f} {max(walls):7.3f} "
               f"{cpu}  {st}  {rs[-1]['W']:.10f}")
         report[name] = {"wall": _stats(walls), "cpu": _stats(cpus) if cpus else None,
                         "status": st, "W_ratio": rs[-1]["W"], "runs": rs}

@@ -32,9 +32,12 @@ def test_resimulation_interval_by_interval_matches_one_pass(baseline_solution):
     from scipy.integrate import solve_ivp
 
     f = s.problem.numeric_dynamics
+    # one pass steps across the control's jumps: at rtol 1e-10 that alone errs by up to
+    # 1.2e-5 (in state scales; a 1e-12 change of the optimum moved it from 5.6e-6), at
+    # 1e-12 by 1.4e-8 against an interval-by-interval DOP853
     one = solve_ivp(lambda t, x: f(list(x), list(s.control(t))), (0.0, s.tf),
-                    np.asarray(s.problem.x0, float), method="DOP853", rtol=1e-10,
-                    atol=1e-10 * np.asarray(s.problem.x_scale), t_eval=s.t)
+                    np.asarray(s.problem.x0, float), method="DOP853", rtol=1e-12,
+                    atol=1e-12 * np.asarray(s.problem.x_scale), t_eval=s.t)
     scale = np.asarray(s.problem.x_scale)[:, None]
     assert np.max(np.abs(piecewise.y - one.y) / scale) < 1e-5
     assert piecewise.t.shape == s.t.shape

@@ -6,6 +6,7 @@ the propulsion exponents leaves about 4e-4 on the baseline, docs/model.md 2-3).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -13,6 +14,7 @@ import pytest
 
 from sstopt.config.loader import case_with, load_case
 from sstopt.problem import ascent_problem
+from sstopt.problem.ocp import InitialGuess
 from sstopt.seed import seed_results
 from sstopt.solvers import DirectCollocation, DirectOptions, solve
 from sstopt.solvers.collocation import RadauMesh, transcribe
@@ -103,6 +105,13 @@ def test_warm_start_from_a_neighbour_is_quick_and_equal(baseline_solution):
     assert warm.iterations < cold.iterations
 
 
+@dataclasses.dataclass(frozen=True)
+class _GuessWithPoints(InitialGuess):
+    """A study's guess that keeps the NLP points (as the sweep's compact guesses could)."""
+
+    nlp_points: dict | None = None
+
+
 def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_solution):
     """A solution carries the primal-dual optima of its mesh levels; a warm start on the same
     NLPs starts IPOPT from them and reaches the cold start's optimum (checks all on)."""
@@ -120,6 +129,11 @@ def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_soluti
     plain = DirectCollocation().solve(ascent_problem(case), guess=s.as_guess())
     assert plain.success and plain.info["log"][0]["start"] == "cold"
     assert plain.summary()["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=1e-8)
+    # ... unless it carries them (a study may keep them beside its compact guesses)
+    g = s.as_guess()
+    g = _GuessWithPoints(g.t, g.x, g.u, g.costates, g.meshes, s.info[NLP_POINTS])
+    kept = DirectCollocation().solve(ascent_problem(case), guess=g)
+    assert kept.success and kept.info["log"][0]["start"] == "primal-dual"
 
 
 def test_screening_tolerance_only_on_the_screens(baseline_solution):

@@ -210,7 +210,10 @@ class DirectCollocation:
         meshes = (guess.info.get("meshes") if isinstance(guess, Solution)
                   else getattr(guess, "meshes", None))
         n = meshes[-2] if meshes and len(meshes) > 1 else o.screen_intervals[0]
-        points = guess.info.get(NLP_POINTS) if isinstance(guess, Solution) else None
+        # the primal-dual optima of the guess's NLPs: a Solution's info, or an optional
+        # ``nlp_points`` attribute of an InitialGuess (a study that keeps them)
+        points = (guess.info.get(NLP_POINTS) if isinstance(guess, Solution)
+                  else getattr(guess, NLP_POINTS, None))
         cap = _cap(problem, o.coarse_tf_cap * max(problem.tf_guess, float(g.t[-1])))
         lv, cap = self._solve_level(problem, g, RadauMesh.uniform(n, o.degree), cap, log, "warm",
                                     points or {})
