@@ -460,8 +460,17 @@ SUBCOMMANDS: list[SubcommandRegistrar] = [
 """Functions that register one subcommand each, in ``--help`` order."""
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``sstopt`` argument parser with every registered subcommand."""
+#: Subcommands registered by this module, by name: when the command line names one of
+#: them, :func:`_main` builds the parser with that subcommand alone (the registrars of
+#: sweep, tabulate and size import their modules, 20-40 ms ``sstopt solve`` does not need).
+_REGISTRARS_BY_NAME: dict[str, SubcommandRegistrar] = {
+    "solve": _add_solve, "config": _add_config, "table1": _add_table1,
+    "figures": _add_figures, "reproduce": _add_reproduce,
+}
+
+
+def build_parser(only: SubcommandRegistrar | None = None) -> argparse.ArgumentParser:
+    """The ``sstopt`` argument parser with every registered subcommand (or ``only`` one)."""
     parser = _Parser(
         prog="sstopt",
         description="Trajectory optimization for sizing an air-breathing hypersonic SSTO "
@@ -470,7 +479,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"sstopt {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                        parser_class=_Parser)
-    for register in SUBCOMMANDS:
+    for register in SUBCOMMANDS if only is None else (only,):
         register(subparsers)
     return parser
 
@@ -509,9 +518,11 @@ def _interrupted(exc: BaseException) -> int:
 def _main(argv: Sequence[str] | None) -> int:
     from .config.loader import ConfigError
 
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    alone = _REGISTRARS_BY_NAME.get(argv[0]) if argv else None
+    parser = build_parser(alone if alone in SUBCOMMANDS else None)
     try:
-        args = parser.parse_args(None if argv is None else list(argv))
+        args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, argparse errors
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else EXIT_BAD_INPUT)

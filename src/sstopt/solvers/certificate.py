@@ -39,6 +39,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..numeric import median
 from ..problem.ocp import OptimalControlProblem
 
 #: Grid points per control dimension for the pointwise minimisation of H.
@@ -213,9 +214,9 @@ def certify(pr: OptimalControlProblem, nodes: NodeData,
     if gap is not None:
         res["pointwise_min"] = _worst(gap / S)
     if n > 1:
-        ref = -nodes.dphi_dtf if nodes.tf_free else float(np.median(Hv))
+        ref = -nodes.dphi_dtf if nodes.tf_free else median(Hv)
         dev = np.abs(Hv - ref) / S
-        res["hamiltonian_constant"] = _worst(np.abs(Hv - np.median(Hv)) / S)
+        res["hamiltonian_constant"] = _worst(np.abs(Hv - median(Hv)) / S)
         if nodes.tf_free:
             res["transversality"] = (float(dev[-1]), n - 1)
     out: dict[str, Any] = {k: {"value": v, "t": float(nodes.t[i]) if n else math.nan}

@@ -288,7 +288,7 @@ def refine_mesh(mesh: RadauMesh, errors: np.ndarray, options: RefinementOptions,
         else:
             kn = np.insert(kn, j, s)
         free.append(s)
-    kn = np.unique(kn)
+    kn = np.sort(kn)     # exact duplicates go with the near ones (np.unique imports numpy.ma)
     keep = np.concatenate([[True], np.diff(kn) > MIN_FRACTION])
     kn = kn[keep]
     kn[-1] = 1.0

@@ -41,16 +41,36 @@ Modules, each with one job (imports only go down this list):
 * :mod:`.polish` -- :func:`polish` (``--method auto``).
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
 from .assemble import assemble_solution
 from .bolza import unsupported_features
-from .continuation import ContinuationOptions, continuation_from_scratch, march
-from .costates import estimate_costates
 from .options import IndirectOptions
 from .polish import polish
 from .setup import ShootingSetup, make_setup, seed_scales, start_from, stop_index, z_from_guess
 from .solve import solve_indirect
-from .stop_search import search_lambda_q_zero
-from .walk import walk_parameters
+
+#: Imported on first use (the polish of ``--method auto`` needs none of them).
+_LAZY = {
+    "ContinuationOptions": ".continuation",
+    "continuation_from_scratch": ".continuation",
+    "march": ".continuation",
+    "estimate_costates": ".costates",
+    "search_lambda_q_zero": ".stop_search",
+    "walk_parameters": ".walk",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["ContinuationOptions", "IndirectOptions", "ShootingSetup", "assemble_solution",
            "continuation_from_scratch", "estimate_costates", "make_setup", "march", "polish",

@@ -23,6 +23,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ...numeric import median
 from ...solution import PiecewisePolynomialControl, Solution
 from ...status import Status
 from ..verdict import Failure, verdict
@@ -192,7 +193,7 @@ def _control_conditions(setup: ShootingSetup, d: _Diagnostics, t: np.ndarray,
     nu = pr.n_u
     interior = ~d.clamped
     # Autonomous: H is constant, and equal to -dphi/dtf when tf is free.
-    H_ref = -d.dphi_dt[0] if setup.layout.free_time else float(np.median(d.H))
+    H_ref = -d.dphi_dt[0] if setup.layout.free_time else median(d.H)
     H_dev = float(np.max(np.abs(d.H - H_ref))) * T
     Hu_max = float(np.max(np.abs(d.Hu[interior]))) * T if np.any(interior) else 0.0
     n_t = d.H.size
@@ -402,7 +403,7 @@ def _control_spline(setup: ShootingSetup, tr: dict, d: _Diagnostics):
         values = []
         for a, b in zip(edges[:-1], edges[1:], strict=True):
             inside = (t > a) & (t < b)
-            values.append(float(np.median(u[0, inside])) if inside.any()
+            values.append(median(u[0, inside]) if inside.any()
                           else float(u[0, np.argmin(np.abs(t - 0.5 * (a + b)))]))
         return PiecewisePolynomialControl(tuple(float(v) for v in edges[:-1]),
                                           (tuple((v,) for v in values),),
@@ -425,7 +426,7 @@ def _outputs(sol: Solution, setup: ShootingSetup, tr: dict, d: _Diagnostics) -> 
         # lambda of the stopping state (problem's adjoint scaling): constant when the
         # dynamics do not depend on it; zero when its final value is free.
         i = pr.state_names.index(pr.stop_state)
-        sol.info[f"lambda_{pr.stop_state}"] = float(np.median(lam[i] * setup.scales[i]))
+        sol.info[f"lambda_{pr.stop_state}"] = median(lam[i] * setup.scales[i])
     sol.info["H"] = d.H
     sol.info["H_u"] = d.Hu
     sol.info["H_uu"] = d.Huu

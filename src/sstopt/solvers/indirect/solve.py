@@ -18,12 +18,12 @@ from ...solution import Solution, unsolved_solution
 from ...status import Status
 from .assemble import assemble_solution
 from .bolza import from_mayer, to_mayer, unsupported
-from .continuation import continuation_from_scratch
-from .costates import estimate_costates, linear_guess
 from .newton import NewtonResult
 from .options import IndirectOptions
 from .setup import ShootingSetup, make_setup, refine_setup, start_from, stop_index
-from .stop_search import search_lambda_q_zero
+
+# The continuation from scratch, the costate estimates and the search for lambda_Q = 0 are
+# imported where they are used: the polish of a direct solution (--method auto) needs none.
 
 __all__ = ["solve_from", "solve_indirect"]
 
@@ -69,6 +69,9 @@ def solve_indirect(problem: OptimalControlProblem, guess: InitialGuess | Solutio
     user = problem
     problem, guess = to_mayer(problem, guess)
     if guess is None or guess.costates is None:
+        from .continuation import continuation_from_scratch  # noqa: PLC0415
+        from .costates import estimate_costates, linear_guess  # noqa: PLC0415
+
         if stop_index(problem, o) is not None:
             return from_mayer(continuation_from_scratch(problem, options=o), user)
         base = guess if guess is not None else (
@@ -119,6 +122,8 @@ def solve_from(problem: OptimalControlProblem, guess: InitialGuess | Solution,
     for stop_fixed, active in _structures(problem, guess, o):
         t0 = time.perf_counter()
         if s is not None and not stop_fixed and o.free_stop == "search":
+            from .stop_search import search_lambda_q_zero  # noqa: PLC0415
+
             sol = search_lambda_q_zero(problem, guess, o, reference=reference, method=method)
         else:
             setup = make_setup(problem, o, stop_fixed=stop_fixed, active_upper=active)
