@@ -52,16 +52,27 @@ def test_compiled_functions_give_the_symbolic_numbers(cache, monkeypatch):
     assert all(i["compiled"] for i in info.values()), info
     assert len(list(cache.glob("*.so"))) == 3
     for a, b in zip(got, ref, strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15)
+        np.testing.assert_array_equal(a, b)
+    # a later process: the objects are found without building the symbolic graph
+    clear_cache()
+    monkeypatch.setenv("SSTOPT_COMPILE", "cached")
+    setup = _setup()
+    again = _evaluate(setup)
+    assert all(i["compiled"] for i in setup.shooter.native_info.values())
+    assert setup.shooter._exprs is None
+    for a, b in zip(again, ref, strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_key_is_deterministic_and_follows_the_structure(cache, monkeypatch):
     monkeypatch.setenv("SSTOPT_COMPILE", "cached")
     cc = compiled.compiler_identity(compiled.compiler())
-    k = native.shooter_key(_setup().shooter._symbolic("traj"), cc)
+    k = native.shooter_key(_setup().shooter.key_material, cc)
     clear_cache()
-    assert native.shooter_key(_setup().shooter._symbolic("traj"), cc) == k
-    assert native.shooter_key(_setup(steps=32).shooter._symbolic("traj"), cc) != k
+    assert native.shooter_key(_setup().shooter.key_material, cc) == k
+    assert native.shooter_key(_setup(steps=32).shooter.key_material, cc) != k
+    other = make_setup(brachistochrone_problem(), IndirectOptions(steps=16, newton_start=20))
+    assert native.shooter_key(other.shooter.key_material, cc) != k      # another step law
     assert native.object_key(k, "r") != native.object_key(k, "rJ")
 
 

@@ -11,12 +11,14 @@ about 0.1 s per process, which a cache hit skips.
 Cache key
     ``sha256`` of :data:`FORMAT`, the CasADi version, the compiler's identity
     and flags (:mod:`sstopt.solvers.compiled`), the source of
-    :mod:`.shooter` (the recipe that derives ``r`` and ``rJ`` from the graph)
-    and the serialized ``traj`` function: the complete expression graph of
-    the shooting (canonical system, control law, RK4 steps, layout,
-    residuals).  ``r`` and ``rJ`` are derived from that graph by that recipe
-    and CasADi's AD, all in the key, so an object whose key matches was
-    compiled from exactly these functions: a stale object is never used.
+    :mod:`.shooter` and the shooter's ``key_material``: the serialized RK4
+    step function (canonical system and control law included), the
+    start-control function, the Hamiltonian and terminal functions that the
+    residuals use, and the layout.  The shooter's graph is built from exactly
+    these by :mod:`.shooter`'s code, and ``r``, ``rJ`` and ``traj`` from the
+    graph by that code and CasADi's AD, all in the key, so an object whose key
+    matches was compiled from exactly these functions: a stale object is
+    never used.  On a hit the graph itself is never built.
 
 Modes
     Those of :func:`sstopt.solvers.compiled.default_mode` (``SSTOPT_COMPILE``):
@@ -60,11 +62,11 @@ def _root() -> Path:
     return compiled.cache_dir() / "shoot"
 
 
-def shooter_key(traj: ca.Function, cc_identity: str) -> str:
-    """The shooter's key from its serialized trajectory function (see the module docstring)."""
+def shooter_key(material: str, cc_identity: str) -> str:
+    """The shooter's key from its ``key_material`` (see the module docstring)."""
     h = hashlib.sha256()
     for part in (FORMAT, ca.__version__, cc_identity, " ".join(compiled.CFLAGS),
-                 _SHOOTER_SOURCE.read_text(), traj.serialize()):
+                 _SHOOTER_SOURCE.read_text(), material):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()
@@ -75,7 +77,7 @@ def object_key(shooter_key_: str, name: str) -> str:
     return hashlib.sha256(f"{shooter_key_}\0{name}".encode()).hexdigest()
 
 
-def lookup(name: str, traj: ca.Function, build, *, key: str | None = None,
+def lookup(name: str, material: str, build, *, key: str | None = None,
            mode: str | None = None) -> tuple[ca.Function | None, dict]:
     """The compiled function ``name`` of a shooter, or None (then ``info`` says why).
 
@@ -83,8 +85,8 @@ def lookup(name: str, traj: ca.Function, build, *, key: str | None = None,
     ----------
     name : str
         One of :data:`NAMES`.
-    traj : casadi.Function
-        The shooter's symbolic trajectory function (its key).
+    material : str
+        The shooter's :attr:`~.shooter.Shooter.key_material`.
     build : callable
         ``name -> casadi.Function``: the symbolic function, for the C source on a miss.
     key : str, optional
@@ -104,7 +106,7 @@ def lookup(name: str, traj: ca.Function, build, *, key: str | None = None,
     if cc_id is None:
         info["reason"] = "compilation off" if mode == "off" else "no C compiler"
         return None, info
-    info["shooter_key"] = key = key or shooter_key(traj, cc_id)
+    info["shooter_key"] = key = key or shooter_key(material, cc_id)
     okey = object_key(key, name)
     so = _root() / f"{okey}.so"
     if not so.exists() and mode in ("async", "sync") and not so.with_suffix(".failed").exists():

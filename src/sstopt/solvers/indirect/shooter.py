@@ -35,6 +35,7 @@ unknowns, with continuity residuals.
 
 from __future__ import annotations
 
+import hashlib
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -190,7 +191,18 @@ class Shooter:
         t0 = time.perf_counter()
         self.canonical = canonical
         self.layout = layout
-        self._build(jit)
+        self._opts: dict[str, Any] = {}
+        if jit:
+            self._opts = {"jit": True, "compiler": "shell", "jit_cleanup": True,
+                          "jit_options": {"flags": ["-O1"], "verbose": False}}
+        self._exprs: dict[str, Any] | None = None      # the graph, built on first need
+        self._functions: dict[str, ca.Function] = {}
+        self._symbolic_functions: dict[str, ca.Function] = {}
+        self._native_key: str | None = None
+        #: How each function runs: ``{name: info}`` with ``compiled`` (machine code
+        #: from the disk cache of :mod:`.native`) or not, and why.
+        self.native_info: dict[str, dict[str, Any]] = {}
+        self._step, self._a_start, self._parts_digest = _parts(canonical, layout, self)
         self.build_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------
@@ -304,21 +316,31 @@ class Shooter:
         return ca.Function("rk4_bang_bang_step", [Y, a, ds, a_ref, L, p, lo, hi, x0s],
                            [Yn, an, t_sw])
 
-    def _segment_function(self, acc: ca.Function, n_seg: int) -> ca.Function:
-        """One segment: the start control by Newton from a guess, then ``n_seg`` RK4 steps."""
+    def _start_function(self) -> ca.Function:
+        """The control at a segment start: Newton on ``dH/du = 0`` from a guess.
+
+        MX calls of the control equation, not its SX expansion: the same numbers,
+        built in a millisecond instead of 15 (40 iterations), and evaluated once
+        per segment only.
+        """
         can, lay = self.canonical, self.layout
         pr = can.problem
         nx, nu, npar = pr.n_x, pr.n_u, pr.n_p
-        xs = ca.SX.sym("xs", nx)
-        ls = ca.SX.sym("ls", nx)
-        ag = ca.SX.sym("ag", nu)
-        p = ca.SX.sym("p", npar)
-        lo = ca.SX.sym("lo", nu)
-        hi = ca.SX.sym("hi", nu)
+        xs = ca.MX.sym("xs", nx)
+        ls = ca.MX.sym("ls", nx)
+        ag = ca.MX.sym("ag", nu)
+        p = ca.MX.sym("p", npar)
+        lo = ca.MX.sym("lo", nu)
+        hi = ca.MX.sym("hi", nu)
         a_start = newton_control(can, xs, ls, ag, p, lo, hi, lay.newton_start,
                                  lay.control_step_max)
-        a_start_fn = ca.Function("a_start", [xs, ls, ag, p, lo, hi], [a_start])
+        return ca.Function("a_start", [xs, ls, ag, p, lo, hi], [a_start])
 
+    def _segment_function(self, acc: ca.Function, n_seg: int) -> ca.Function:
+        """One segment: the start control by Newton from a guess, then ``n_seg`` RK4 steps."""
+        pr = self.canonical.problem
+        nx, nu, npar = pr.n_x, pr.n_u, pr.n_p
+        a_start_fn = self._a_start
         xs_m = ca.MX.sym("xs", nx)
         ls_m = ca.MX.sym("ls", nx)
         ag_m = ca.MX.sym("ag", nu)
@@ -337,16 +359,23 @@ class Shooter:
         return segment
 
 
-    def _build(self, jit: bool) -> None:
+    def _graph(self) -> dict[str, Any]:
+        """The expression graph of the shooting (built once, only when a function is
+        evaluated symbolically: a compiled one does not need it)."""
+        if self._exprs is None:
+            t0 = time.perf_counter()
+            self._build()
+            self.build_s += time.perf_counter() - t0
+        return self._exprs
+
+    def _build(self) -> None:
         can, lay = self.canonical, self.layout
         pr = can.problem
         nx, nu, npar = pr.n_x, pr.n_u, pr.n_p
         M = lay.segments
         n_seg = lay.steps // M
         S = ca.DM(np.asarray(lay.scales, float))
-        step = (self._bang_bang_step_function() if self.canonical.control_affine
-                else self._step_function())
-        acc = step.mapaccum("rk4_segment", n_seg, [0, 1], [0, 1])
+        acc = self._step.mapaccum("rk4_segment", n_seg, [0, 1], [0, 1])
 
         segment = self._segment_function(acc, n_seg)
 
@@ -399,16 +428,6 @@ class Shooter:
         self._inputs = [z, pv, x0, target, L_given, lov, hiv, a_guess, ds_all, u_ref]
         self._names = ["z", *INPUT_NAMES]
         self._exprs = {"r": r, "Y": Ytr, "A": Atr, "a0": a0, "L_used": Lv, "T_sw": Tsw}
-        self._opts: dict[str, Any] = {}
-        if jit:
-            self._opts = {"jit": True, "compiler": "shell", "jit_cleanup": True,
-                          "jit_options": {"flags": ["-O1"], "verbose": False}}
-        self._functions: dict[str, ca.Function] = {}
-        self._symbolic_functions: dict[str, ca.Function] = {}
-        self._native_key: str | None = None
-        #: How each function runs: ``{name: info}`` with ``compiled`` (machine code
-        #: from the disk cache of :mod:`.native`) or not, and why.
-        self.native_info: dict[str, dict[str, Any]] = {}
 
     def _function(self, name: str) -> ca.Function:
         """The function ``name`` ("r", "rJ", "traj"): compiled when :mod:`.native` has it."""
@@ -418,7 +437,7 @@ class Shooter:
                 fn, info = None, {"compiled": False, "reason": "jit"}
             else:
                 t0 = time.perf_counter()
-                fn, info = native.lookup(name, self._symbolic("traj"), self._symbolic,
+                fn, info = native.lookup(name, self.key_material, self._symbolic,
                                          key=self._native_key)
                 self._native_key = info.get("shooter_key")
                 info["lookup_s"] = time.perf_counter() - t0
@@ -427,12 +446,20 @@ class Shooter:
             self._functions[name] = fn
         return fn
 
+    @property
+    def key_material(self) -> str:
+        """What determines the shooting graph: the serialized step and start-control
+        functions and the canonical functions the residuals use (their digest), and the
+        layout; with this module's source (:mod:`.native` hashes it) that is everything
+        :meth:`_build` reads."""
+        return f"{self._parts_digest}\0{self.layout!r}"
+
     def _symbolic(self, name: str) -> ca.Function:
         """The function ``name`` in CasADi's virtual machine (built once)."""
         fn = self._symbolic_functions.get(name)
         if fn is None:
+            e = self._graph()
             t0 = time.perf_counter()
-            e = self._exprs
             z, L_given = self._inputs[0], self._inputs[4]
             if name == "r":
                 outs, onames = [e["r"]], ["r"]
@@ -502,6 +529,28 @@ class Shooter:
 
 _SHOOTERS: dict[Any, Shooter] = {}
 _CANONICAL: dict[Any, Canonical] = {}
+_PARTS: dict[tuple, tuple[Canonical, ca.Function, ca.Function, str]] = {}
+
+
+def _parts(can: Canonical, lay: ShootingLayout, sh: Shooter
+           ) -> tuple[ca.Function, ca.Function, str]:
+    """The RK4 step and start-control functions of ``can`` with the step options of
+    ``lay`` (shared by the shooters that differ in steps or segments only), and the
+    digest of everything the shooting graph takes from ``can``
+    (:attr:`Shooter.key_material`)."""
+    key = (id(can), lay.mode, lay.stop, lay.newton_per_stage, lay.newton_start,
+           lay.newton_guess, lay.control_step_max)
+    hit = _PARTS.get(key)
+    if hit is not None and hit[0] is can:
+        return hit[1], hit[2], hit[3]
+    step = sh._bang_bang_step_function() if can.control_affine else sh._step_function()
+    a_start = sh._start_function()
+    h = hashlib.sha256()
+    for fn in (step, a_start, can.hamiltonian, can.terminal):
+        h.update(fn.serialize().encode())
+        h.update(b"\0")
+    _PARTS[key] = (can, step, a_start, h.hexdigest())
+    return step, a_start, _PARTS[key][3]
 
 
 def shooter_for(problem: OptimalControlProblem, layout: ShootingLayout,
@@ -532,3 +581,4 @@ def clear_cache() -> None:
     """Forget every compiled shooter."""
     _SHOOTERS.clear()
     _CANONICAL.clear()
+    _PARTS.clear()
