@@ -283,7 +283,7 @@ def energy_state_guess(case: Case, n_energy: int = 80, heat_weight: float | None
     if tf_max is not None and t[-1] > tf_max:
         t = t * (tf_max / t[-1])
     _, (lo, *_), (hi, *_), _ = limits.controls(case)
-    alpha = np.clip(np.nan_to_num(alpha, nan=0.0), lo, hi)
+    alpha = np.clip(np.where(np.isnan(alpha), 0.0, alpha), lo, hi)   # (nan_to_num: 5 ms np.finfo)
     W = np.minimum(W, W0)
     u = alpha[None, :]
     if case.vehicle.propulsion.throttle_min is not None:   # full throttle, as the seed flies
@@ -353,7 +353,7 @@ def _energy_grid(case: Case, n_energy: int, n_h: int = 200):
     EE = np.broadcast_to(E[:, None], H.shape)
     WW = np.broadcast_to((W0 * (1.0 - 0.4 * (E - E[0]) / (E[-1] - E[0])))[:, None], H.shape)
     a = _quasi_steady_alpha(eom, EE, H, WW, lo, hi)
-    a0 = np.nan_to_num(a, nan=0.0)
+    a0 = np.where(np.isnan(a), 0.0, a)        # finite or NaN (no np.finfo set-up)
     fs = eom.evaluate([EE, H, 0 * EE, WW, 0 * EE], a0)
     Edot = fs.V * (fs.T * np.cos(a0 + eom.vehicle.propulsion.thrust_axis_rad) - fs.D) / WW
     ok = np.isfinite(a) & (Edot > 0.0)

@@ -123,15 +123,17 @@ def _radau_matrices(d: int) -> tuple[np.ndarray, np.ndarray]:
     tau = np.concatenate([[0.0], np.asarray(ca.collocation_points(d, "radau"))])
     C = np.zeros((d + 1, d + 1))
     B = np.zeros(d + 1)
+    # coefficient arrays through the functions numpy.poly1d delegates to (the same
+    # numbers, without building hundreds of poly1d objects: 10 ms once per process)
     for j in range(d + 1):
-        p = np.poly1d([1.0])
+        p = np.array([1.0])
         for r in range(d + 1):
             if r != j:
-                p *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
+                p = np.convolve(p, np.array([1.0, -tau[r]]) / (tau[j] - tau[r]))
         dp = np.polyder(p)
         for r in range(d + 1):
-            C[j, r] = dp(tau[r])
-        B[j] = np.polyint(p)(1.0)
+            C[j, r] = np.polyval(dp, tau[r])
+        B[j] = np.polyval(np.polyint(p), 1.0)
     C, B = C[:, 1:].copy(), B[1:].copy()
     C.flags.writeable = False
     B.flags.writeable = False
