@@ -28,11 +28,13 @@ Modules, each with one job (imports only go down this list):
 * :mod:`.options` -- :class:`IndirectOptions`;
 * :mod:`.hamiltonian` -- the necessary conditions derived by AD;
 * :mod:`.control` -- the control law (minimum principle, safeguarded Newton);
+* :mod:`.native` -- the shooter's functions as machine code, from a disk cache;
 * :mod:`.shooter` -- the compiled state-costate integrator and residuals;
 * :mod:`.newton` -- damped Newton on the residuals;
 * :mod:`.setup` -- a shooting problem with its inputs and starting points;
 * :mod:`.costates` -- costate estimates along a guess;
 * :mod:`.bolza` -- what the shooting can state; Lagrange costs as a state;
+* :mod:`.spline` -- not-a-knot cubic splines (the control between the nodes);
 * :mod:`.assemble` -- the checked solution and its verdict;
 * :mod:`.continuation` -- the march and the seed's continuation from scratch (B.1);
 * :mod:`.walk` -- the parameter walk (B.2);

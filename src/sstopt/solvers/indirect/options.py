@@ -81,8 +81,11 @@ class IndirectOptions:
     objective_tol : float
         Largest accepted ``|J - J_direct|`` when started from a direct solution.
     jit : bool
-        Compile the shooting functions to machine code (needs a C compiler;
-        about 10 s once per structure, then a few times faster).
+        Compile the shooting functions in this process with CasADi's jit
+        (needs a C compiler; about 10 s once per structure).  Without it they
+        come as machine code from the disk cache of :mod:`.native` when it
+        holds them (``SSTOPT_COMPILE``; filled in the background by default),
+        and run in CasADi's virtual machine otherwise; the numbers are the same.
     scales : tuple of float or None
         State scales ``S`` of the unknowns and residuals; None: the problem's
         ``adjoint_scales``.
