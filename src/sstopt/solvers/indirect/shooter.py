@@ -319,22 +319,29 @@ class Shooter:
     def _start_function(self) -> ca.Function:
         """The control at a segment start: Newton on ``dH/du = 0`` from a guess.
 
-        MX calls of the control equation, not its SX expansion: the same numbers,
-        built in a millisecond instead of 15 (40 iterations), and evaluated once
-        per segment only.
+        One safeguarded Newton iteration (:func:`~.control.newton_control`)
+        repeated ``newton_start`` times by ``mapaccum``: the same operations in
+        the same order as the unrolled iterations (the same numbers), built in
+        a few milliseconds instead of 30 (it runs once per segment only).
         """
         can, lay = self.canonical, self.layout
         pr = can.problem
         nx, nu, npar = pr.n_x, pr.n_u, pr.n_p
-        xs = ca.MX.sym("xs", nx)
-        ls = ca.MX.sym("ls", nx)
-        ag = ca.MX.sym("ag", nu)
-        p = ca.MX.sym("p", npar)
-        lo = ca.MX.sym("lo", nu)
-        hi = ca.MX.sym("hi", nu)
-        a_start = newton_control(can, xs, ls, ag, p, lo, hi, lay.newton_start,
-                                 lay.control_step_max)
-        return ca.Function("a_start", [xs, ls, ag, p, lo, hi], [a_start])
+        u = ca.SX.sym("u", nu)
+        x = ca.SX.sym("x", nx)
+        lam = ca.SX.sym("lam", nx)
+        p = ca.SX.sym("p", npar)
+        lo = ca.SX.sym("lo", nu)
+        hi = ca.SX.sym("hi", nu)
+        one = ca.Function("newton_control_step", [u, x, lam, p, lo, hi],
+                          [newton_control(can, x, lam, u, p, lo, hi, 1, lay.control_step_max)])
+        xs, ls = ca.MX.sym("xs", nx), ca.MX.sym("ls", nx)
+        ag, pm = ca.MX.sym("ag", nu), ca.MX.sym("p", npar)
+        lom, him = ca.MX.sym("lo", nu), ca.MX.sym("hi", nu)
+        if lay.newton_start == 0:
+            return ca.Function("a_start", [xs, ls, ag, pm, lom, him], [ag])
+        us = one.mapaccum("newton_start", lay.newton_start)(ag, xs, ls, pm, lom, him)
+        return ca.Function("a_start", [xs, ls, ag, pm, lom, him], [us[:, -1]])
 
     def _segment_function(self, acc: ca.Function, n_seg: int) -> ca.Function:
         """One segment: the start control by Newton from a guess, then ``n_seg`` RK4 steps."""
