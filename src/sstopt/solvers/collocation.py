@@ -41,13 +41,18 @@ IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: (13 and 22 ms) from the primal point alone; the optima agree to 1e-13.  A
 #: monotone barrier needs more iterations; a small barrier and bound push from a
 #: primal point alone saves an iteration or two but can leave the basin (see
-#: :meth:`sstopt.solvers.direct.DirectCollocation._solve_level`).
+#: :meth:`sstopt.solvers.direct.DirectCollocation._solve_level`).  A primal-dual start
+#: that needs more than 150 iterations (5 to 12 on the neighbours measured) is no warm
+#: start: it stops there and the level is solved again from the primal point, so that
+#: a failing case (an infeasible neighbour) costs at most 150 more iterations.
 START_OPTIONS: dict[str, dict[str, Any]] = {
     "primal-dual": {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-9,
                     "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_bound_frac": 1e-9,
                     "ipopt.warm_start_mult_bound_push": 1e-9,
                     "ipopt.warm_start_slack_bound_push": 1e-9,
-                    "ipopt.warm_start_slack_bound_frac": 1e-9},
+                    "ipopt.warm_start_slack_bound_frac": 1e-9,
+                    # never more than the transcription's own max_iter (see _solver)
+                    "ipopt.max_iter": 150},
 }
 
 
@@ -331,6 +336,7 @@ class Transcription:
         key = (start, tol, bool(info.get("compiled")))
         if key not in variants:
             opts = {**base, **START_OPTIONS.get(start, {})}
+            opts["ipopt.max_iter"] = min(opts["ipopt.max_iter"], base["ipopt.max_iter"])
             if tol is not None:
                 opts["ipopt.tol"] = tol
             variants[key] = compiled.variant("colloc", self.stats["oracle"], info, opts)
