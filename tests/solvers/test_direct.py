@@ -6,6 +6,7 @@ the propulsion exponents leaves about 4e-4 on the baseline, docs/model.md 2-3).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -13,8 +14,9 @@ import pytest
 
 from sstopt.config.loader import case_with, load_case
 from sstopt.problem import ascent_problem
+from sstopt.problem.ocp import InitialGuess
 from sstopt.seed import seed_results
-from sstopt.solvers import DirectCollocation, solve
+from sstopt.solvers import DirectCollocation, DirectOptions, solve
 from sstopt.solvers.collocation import RadauMesh, transcribe
 from sstopt.solvers.direct import NLP_POINTS, _control_at, _control_polynomials
 
@@ -103,6 +105,13 @@ def test_warm_start_from_a_neighbour_is_quick_and_equal(baseline_solution):
     assert warm.iterations < cold.iterations
 
 
+@dataclasses.dataclass(frozen=True)
+class _GuessWithPoints(InitialGuess):
+    """A study's guess that keeps the NLP points (as the sweep's compact guesses could)."""
+
+    nlp_points: dict | None = None
+
+
 def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_solution):
     """A solution carries the primal-dual optima of its mesh levels; a warm start on the same
     NLPs starts IPOPT from them and reaches the cold start's optimum (checks all on)."""
@@ -120,6 +129,25 @@ def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_soluti
     plain = DirectCollocation().solve(ascent_problem(case), guess=s.as_guess())
     assert plain.success and plain.info["log"][0]["start"] == "cold"
     assert plain.summary()["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=1e-8)
+    # ... unless it carries them (a study may keep them beside its compact guesses)
+    g = s.as_guess()
+    g = _GuessWithPoints(g.t, g.x, g.u, g.costates, g.meshes, s.info[NLP_POINTS])
+    kept = DirectCollocation().solve(ascent_problem(case), guess=g)
+    assert kept.success and kept.info["log"][0]["start"] == "primal-dual"
+
+
+def test_screening_tolerance_only_on_the_screens(baseline_solution):
+    """Screens solve at screen_nlp_tol, the answer's mesh at nlp_tol; the optimum is the one
+    of screens at nlp_tol (same meshes, W(tf)/W0 within 1e-10)."""
+    s = baseline_solution
+    o = DirectOptions()
+    log = s.info["log"]
+    assert [e["tol"] for e in log if e["stage"].startswith("screen")] == [o.screen_nlp_tol]
+    assert log[-1]["tol"] == o.nlp_tol and log[-1]["stage"] == "refine"
+    strict = DirectCollocation(DirectOptions(screen_nlp_tol=None)).solve(s.problem)
+    assert strict.success and strict.info["meshes"] == s.info["meshes"]
+    assert all(e["tol"] == o.nlp_tol for e in strict.info["log"])
+    assert strict.summary()["W_ratio"] == pytest.approx(s.summary()["W_ratio"], abs=1e-10)
 
 
 def test_control_polynomials_interpolate_and_evaluate_at_once(baseline_solution):
