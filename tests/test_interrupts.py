@@ -54,3 +54,46 @@ def test_reproduce_interrupted_keeps_an_existing_folder(tmp_path):
     assert [p.name for p in out.iterdir()] == ["results.json"]
     assert (out / "results.json").read_text() == "{\"earlier\": true}\n"
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+def _swallowing_run(convert: bool):
+    """A solve during which SIGINT arrives and a C library swallows it (as CasADi does)."""
+    import os
+
+    from sstopt import interrupt
+    from sstopt.problem.library import bryson_denham
+    from sstopt.solution import unsolved_solution
+    from sstopt.status import Status
+
+    def run():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+        except interrupt.Interrupted:
+            if convert:         # CVODES: CasADi re-raises it as a RuntimeError
+                raise RuntimeError("KeyboardInterruptException") from None
+        return unsolved_solution(bryson_denham(), "direct", Status.NOT_CONVERGED, "swallowed")
+
+    return run
+
+
+@pytest.mark.parametrize("convert", [True, False])
+def test_an_interrupt_a_library_swallowed_still_stops_the_solve(convert):
+    from sstopt import interrupt
+    from sstopt.problem.library import bryson_denham
+    from sstopt.solvers.driver import guarded
+
+    restore = interrupt.install()
+    try:
+        with pytest.raises(interrupt.Interrupted):
+            guarded(_swallowing_run(convert), bryson_denham(), "direct")
+    finally:
+        restore()
+    # library use (no install): the solve's own outcome stands, nothing is raised
+    previous = signal.signal(signal.SIGINT, lambda *a: (_ for _ in ()).throw(
+        interrupt.Interrupted(signal.SIGINT)))
+    try:
+        sol = guarded(_swallowing_run(convert), bryson_denham(), "direct")
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert sol.status in ("error", "not_converged")

@@ -14,7 +14,9 @@ and die silently on SIGTERM, which the main process sends them when it stops.
 
 IPOPT catches the interrupt inside CasADi and returns; the collocation layer
 turns that return into a ``KeyboardInterrupt`` again, so an interrupted solve
-is never reported as "not converged".
+is never reported as "not converged".  Elsewhere (CVODES) CasADi turns it into
+a ``RuntimeError``; :func:`check`, called by the solver driver after every
+solve and where such errors are caught, raises it again.
 """
 
 from __future__ import annotations
@@ -25,11 +27,12 @@ import threading
 from collections.abc import Callable
 from typing import TextIO
 
-__all__ = ["Interrupted", "exit_status", "filter_stderr", "install", "quiet_worker",
-           "received", "reset"]
+__all__ = ["Interrupted", "check", "exit_status", "filter_stderr", "install",
+           "quiet_worker", "received", "reset"]
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _received: int | None = None
+_installed = False
 
 
 class Interrupted(KeyboardInterrupt):
@@ -54,16 +57,19 @@ def install() -> Callable[[], None]:
     if :func:`filter_stderr` replaced it), so that calling the command line
     from Python (tests, notebooks) leaves the caller's signal handling as it was.
     """
-    global _received
+    global _received, _installed
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
     _received = None
+    _installed = True
     previous = {sig: signal.getsignal(sig) for sig in _SIGNALS}
     stderr = sys.stderr
     for sig in _SIGNALS:
         signal.signal(sig, _handler)
 
     def restore() -> None:
+        global _installed
+        _installed = False
         for sig, handler in previous.items():
             signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
         if isinstance(sys.stderr, _QuietStderr) and sys.stderr._stream is stderr:
@@ -75,6 +81,19 @@ def install() -> Callable[[], None]:
 def received() -> int | None:
     """The first signal received since :func:`install` (or :func:`reset`), or None."""
     return _received
+
+
+def check() -> None:
+    """Raise :class:`Interrupted` if a signal arrived since :func:`install`.
+
+    A C library can swallow the interrupt: CasADi turns the exception our
+    handler raises inside CVODES into a ``RuntimeError``, which a caller may
+    take for a failed integration.  The solver driver calls this after every
+    solve and wherever such an error is caught, so the work still stops.  A
+    no-op when :func:`install` is not in force (library use).
+    """
+    if _installed and _received is not None:
+        raise Interrupted(_received)
 
 
 def reset() -> None:

@@ -25,6 +25,7 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 
+from .. import interrupt
 from .ocp import OptimalControlProblem
 
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -173,6 +174,7 @@ def integrate_piecewise(pr: OptimalControlProblem, control, x0, tf: float, t_eva
     try:
         _xend, xg = _accumulated(step, K)(np.asarray(x0, float) / scale, P)
     except RuntimeError as exc:
+        interrupt.check()      # CasADi turned an interrupt into this error
         return IntegrationResult(False, f"CVODES failed: {str(exc).splitlines()[0]}",
                                  np.zeros(0), np.zeros((pr.n_x, 0)))
     # column k of xg is vec(x at the grid) of interval k: grid point major, state minor

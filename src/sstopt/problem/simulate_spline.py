@@ -23,6 +23,7 @@ import weakref
 import casadi as ca
 import numpy as np
 
+from .. import interrupt
 from .ocp import OptimalControlProblem
 from .simulate import IntegrationResult
 
@@ -123,6 +124,7 @@ def integrate_spline(pr: OptimalControlProblem, control, x0, tf: float, t_eval,
     try:
         xg = np.asarray(F(x0=np.asarray(x0, float) / scale, p=pval)["xf"])
     except RuntimeError as exc:
+        interrupt.check()      # CasADi turned an interrupt into this error
         return IntegrationResult(False, f"CVODES failed: {str(exc).splitlines()[0]}",
                                  np.zeros(0), np.zeros((nx, 0)))
     y = xg.reshape(nx, -1) * scale[:, None]

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import interrupt
 from ..problem.ocp import InitialGuess, OptimalControlProblem
 from ..solution import Solution, unsolved_solution
 from ..status import Status
@@ -251,14 +252,18 @@ def solve(problem: Any, method: str = "direct",
 def guarded(run, problem: OptimalControlProblem, method: str) -> Solution:
     """``run()`` with numpy warnings collected and any exception turned into an error Solution.
 
-    ``KeyboardInterrupt`` and ``SystemExit`` pass through (Ctrl-C stops).
+    ``KeyboardInterrupt`` and ``SystemExit`` pass through (Ctrl-C stops), and so
+    does an interrupt that CasADi turned into an error or swallowed
+    (:func:`sstopt.interrupt.check`).
     """
     with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always")
         try:
             sol = run()
         except Exception as exc:  # noqa: BLE001  (the point: no traceback reaches the user)
+            interrupt.check()     # an interrupt a C library turned into an error
             sol = error_solution(problem, method, exc)
+    interrupt.check()             # ... or swallowed: the work stops all the same
     if caught:
         seen = dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught)
         sol.info.setdefault("warnings", []).extend(list(seen)[:20])
