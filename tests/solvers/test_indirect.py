@@ -312,3 +312,21 @@ def test_layout_of_the_unconstrained_ascent():
     assert lay.n_z == 6
     assert "lambda_Q(tf) - dphi/dQ" in lay.residual_names(pr.state_names)
     assert math.isclose(st.scales[3], 3e5) and math.isclose(st.scales[0], 6.3612e6, rel_tol=1e-4)
+
+
+def test_polished_answer_keeps_the_direct_warm_start_data(baseline_solution, auto_baseline):
+    """A warm start from a method-auto answer starts IPOPT from the direct NLP optima, as one
+    from the direct answer does (and reaches the same optimum)."""
+    from sstopt.config.loader import case_with
+    from sstopt.problem.ascent import ascent_problem
+    from sstopt.solvers import DirectCollocation
+    from sstopt.solvers.direct import NLP_POINTS
+
+    assert auto_baseline.info[NLP_POINTS] is baseline_solution.info[NLP_POINTS]
+    assert auto_baseline.info["meshes"] == baseline_solution.info["meshes"]
+    pr = ascent_problem(case_with(baseline_solution.case, {"vehicle.aero.CD0": 0.0252}))
+    warm = DirectCollocation().solve(pr, guess=auto_baseline)
+    ref = DirectCollocation().solve(pr, guess=baseline_solution)
+    assert warm.success and ref.success, warm.message
+    assert [e["start"] for e in warm.info["log"]] == ["primal-dual"] * len(warm.info["log"])
+    assert warm.summary()["W_ratio"] == pytest.approx(ref.summary()["W_ratio"], abs=1e-9)

@@ -9,6 +9,7 @@ import numpy as np
 
 from ...problem.ocp import OptimalControlProblem
 from ...solution import Solution
+from ..direct import NLP_POINTS
 from .bolza import from_mayer, to_mayer, unsupported
 from .options import IndirectOptions
 from .solve import solve_from
@@ -34,6 +35,11 @@ def _polish_not_applicable(problem: OptimalControlProblem, direct: Solution) -> 
                                    or abs(direct.tf - problem.tf_upper) < 1e-6 * direct.tf):
         return "the final time is on its bound, which the indirect method does not handle"
     return None
+
+
+#: ``Solution.info`` entries of the direct answer that a polished answer keeps: what
+#: :meth:`sstopt.solvers.direct.DirectCollocation.solve` reads from a guess.
+WARM_START_KEYS = ("meshes", NLP_POINTS)
 
 
 def polish(problem: OptimalControlProblem, direct: Solution,
@@ -72,6 +78,11 @@ def polish(problem: OptimalControlProblem, direct: Solution,
         sol.timings["total"] = sol.timings["direct"] + elapsed
         sol.info["direct"] = {"objective": direct.objective, "message": direct.message,
                               "tf": direct.tf}
+        # the direct solve's mesh history and NLP optima: a warm start from the polished
+        # answer then starts IPOPT from them, as it would from the direct answer
+        for key in WARM_START_KEYS:
+            if key in direct.info:
+                sol.info.setdefault(key, direct.info[key])
         sol.parameter_sensitivity = sol.parameter_sensitivity or direct.parameter_sensitivity
         sol.message = (f"{sol.message} Polished from the direct solution (objective change "
                        f"{sol.objective - direct.objective:+.1e}).")
