@@ -25,6 +25,7 @@ import os
 import sys
 import time
 import uuid
+from collections import OrderedDict
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,8 +38,8 @@ from .cluster import ClusterLost, WorkerWatch, connect_scheduler
 from .spec import SweepError, SweepSpec
 from .store import SweepStore, decode_trajectory, encode_trajectory, worker_label
 
-__all__ = ["MAX_BATCH", "ClusterLost", "CompactGuess", "SweepRun", "batch_size", "run_sweep",
-           "solve_case", "solve_cases"]
+__all__ = ["MAX_BATCH", "WORKER_CACHE_SIZE", "ClusterLost", "CompactGuess", "SweepRun",
+           "batch_size", "run_sweep", "solve_case", "solve_cases"]
 
 log = logging.getLogger(__name__)
 
@@ -58,8 +59,55 @@ class CompactGuess(InitialGuess):
     meshes: tuple[int, ...] | None = None
 
 
+#: Optimal Solutions a worker process keeps for warm starts (:func:`solve_case`), the most
+#: recently solved or used last.  A kept Solution carries its NLPs' primal-dual optima
+#: (``info["nlp_points"]``), from which IPOPT restarts in ~10 iterations instead of ~50 from
+#: a stored trajectory; 64 of them cost a few MB of worker memory.
+WORKER_CACHE_SIZE = 64
+
+#: ``(sweep_id, method, case_id) -> (unit point, Solution)``, per worker process.
+_SOLVED: OrderedDict[tuple[str, str, str], tuple[np.ndarray, Any]] = OrderedDict()
+
+
+def _nearest_solved(near: Mapping[str, Any] | None, method: str) -> tuple[str | None, Any]:
+    """The kept Solution nearest ``near["point"]``, if as near as the driver's neighbour.
+
+    ``near`` holds ``sweep`` (sweep id), ``case``, ``point`` (unit coordinates)
+    and ``nb_d`` (distance to the driver's neighbour; infinite for none).  Only
+    Solutions of the same sweep and method count.  Returns ``(case_id, Solution)``
+    or ``(None, None)``.
+    """
+    if not near or not _SOLVED:
+        return None, None
+    p = np.asarray(near["point"], float)
+    bound = float(near.get("nb_d", math.inf))
+    best: tuple[float, tuple[str, str, str] | None] = (math.inf, None)
+    for key, (pt, _sol) in _SOLVED.items():
+        if key[0] == near["sweep"] and key[1] == method:
+            d = float(np.sqrt(((pt - p) ** 2).sum()))
+            if d < best[0]:
+                best = (d, key)
+    d, key = best
+    if key is None or d > bound:
+        return None, None
+    _SOLVED.move_to_end(key)
+    return key[2], _SOLVED[key][1]
+
+
+def _keep_solved(near: Mapping[str, Any] | None, method: str, sol: Any) -> None:
+    """Keep an optimal Solution for later warm starts (at most :data:`WORKER_CACHE_SIZE`)."""
+    if not near or sol.status != "optimal":
+        return
+    key = (str(near["sweep"]), method, str(near["case"]))
+    _SOLVED[key] = (np.asarray(near["point"], float), sol)
+    _SOLVED.move_to_end(key)
+    while len(_SOLVED) > WORKER_CACHE_SIZE:
+        _SOLVED.popitem(last=False)
+
+
 def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes | None = None,
-               meshes: list[int] | None = None) -> dict[str, Any]:
+               meshes: list[int] | None = None,
+               near: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Solve one case on a worker; returns a small, picklable dict.
 
     Parameters
@@ -72,13 +120,21 @@ def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes |
         A neighbour's trajectory (:func:`~.store.encode_trajectory`) for a warm start.
     meshes : list of int, optional
         The neighbour's mesh history.
+    near : mapping, optional
+        Where the case lies: ``sweep`` (id), ``case`` (id), ``point`` (unit
+        coordinates) and ``nb_d`` (distance to the neighbour of ``guess``).  With
+        it, the solve starts from the nearest optimal Solution this worker process
+        kept (:data:`WORKER_CACHE_SIZE`) when that one is at least as near as the
+        neighbour, and an optimal answer is kept in turn.
 
     Returns
     -------
     dict
         ``status``, ``message``, ``summary`` (the JSON figures), ``trajectory``
         (compact blob), ``meshes``, ``solve_s``, ``wall_s``, ``cpu_s`` (CPU
-        seconds of the worker process), ``worker``, ``worker_rss_mb``.
+        seconds of the worker process), ``worker``, ``worker_rss_mb``, ``start``
+        (how IPOPT started the first NLP: "primal-dual", "cold", ...) and, when
+        a kept Solution started the solve, ``warm_from`` (its case id).
         Exceptions are returned as ``status = "error"``.
     """
     from ... import __version__
@@ -89,11 +145,16 @@ def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes |
     out: dict[str, Any] = {"worker": worker_label(), "sstopt_version": __version__}
     try:
         case = case_from_dict(dict(inputs))
-        g = None
-        if guess is not None:
+        kept_id, g = _nearest_solved(near, method)
+        if kept_id is not None:
+            out["warm_from"] = kept_id
+        elif guess is not None:
             t, x, u = decode_trajectory(guess)
             g = CompactGuess(t=t, x=x, u=u, meshes=tuple(meshes) if meshes else None)
         sol = solve(case, method=method, guess=g)
+        _keep_solved(near, method, sol)
+        nlp_log = sol.info.get("log") or [{}]
+        out["start"] = nlp_log[0].get("start")
         try:
             summary = sol.summary()
         except Exception as exc:  # noqa: BLE001 - a failed solve may not evaluate
@@ -111,15 +172,16 @@ def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes |
     return out
 
 
-def solve_cases(batch: list[tuple[Mapping[str, Any], bytes | None, list[int] | None]],
-                method: str = "direct") -> list[dict[str, Any]]:
+def solve_cases(batch: list[tuple[Any, ...]], method: str = "direct") -> list[dict[str, Any]]:
     """Solve several cases in one task, one after the other: :func:`solve_case` of each.
 
-    ``batch`` holds ``(inputs, guess, meshes)`` per case, each with its own
-    warm-start neighbour, as :func:`solve_case` takes them.  One task for a few
-    cases spares the scheduler's per-task work (:data:`MAX_BATCH`).
+    ``batch`` holds ``(inputs, guess, meshes)`` or ``(inputs, guess, meshes, near)``
+    per case, each with its own warm-start neighbour, as :func:`solve_case` takes
+    them.  One task for a few cases spares the scheduler's per-task work
+    (:data:`MAX_BATCH`); with ``near``, each case after the first can start from
+    the Solution of the one before (kept by the worker), the nearest to it.
     """
-    return [solve_case(inputs, method, guess, meshes) for inputs, guess, meshes in batch]
+    return [solve_case(m[0], method, m[1], m[2], m[3] if len(m) > 3 else None) for m in batch]
 
 
 def batch_size(remaining: int, threads: int) -> int:
@@ -507,7 +569,9 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
                 cid = todo[i][0]
                 nb_id, blob, meshes = (None, None, None) if nb is None else nb
                 members.append((i, nb_id))
-                batch.append((store.inputs(cid), blob, meshes))
+                near = {"sweep": sid, "case": cid, "point": planner.unit[i].tolist(),
+                        "nb_d": float(planner.best_d[i])} if warm else None
+                batch.append((store.inputs(cid), blob, meshes, near))
                 if nb is None:
                     break
             if not members:
@@ -541,12 +605,12 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
             fut.release()
             with store.transaction():      # a task's cases are written together, or none
                 for (i, nb_id), res in zip(members, results, strict=True):
-                    res["warm_from"] = nb_id
+                    res.setdefault("warm_from", nb_id)   # a worker's kept Solution, or nb
                     store.record(todo[i][0], res)
             n_left -= len(members)
-            for (i, nb_id), res in zip(members, results, strict=True):
+            for (i, _nb_id), res in zip(members, results, strict=True):
                 run.n_solved += 1
-                run.warm_started += nb_id is not None
+                run.warm_started += res.get("warm_from") is not None
                 if res.get("worker") and res.get("worker_rss_mb") is not None:
                     w = res["worker"]
                     run.worker_rss_mb[w] = max(run.worker_rss_mb.get(w, 0.0),

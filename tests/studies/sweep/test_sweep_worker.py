@@ -1,0 +1,69 @@
+"""Worker-side warm starts: a worker keeps its optimal Solutions and starts the next case of a
+batch from the nearest one, IPOPT from its primal-dual optima (in this process, no cluster)."""
+
+from collections import OrderedDict
+
+import numpy as np
+import pytest
+
+from sstopt.config.loader import case_from_dict
+from sstopt.solvers.driver import solve
+from sstopt.studies.sweep import load_sweep, runner
+
+CD0 = "vehicle.aero.CD0"
+SWEEP = f"""
+[sweep]
+name = "worker-test"
+[parameters]
+"{CD0}" = {{ rel = 0.03, levels = 3 }}
+"""
+#: A warm start reaches the cold start's optimum to the NLP tolerance (issue 13: results
+#: may not change by more than 1e-8 in W(tf)/W0).
+W_TOL = 1e-8
+
+
+@pytest.fixture
+def spec(tmp_path, monkeypatch):
+    monkeypatch.setattr(runner, "_SOLVED", OrderedDict())   # a fresh worker process
+    path = tmp_path / "w.toml"
+    path.write_text(SWEEP)
+    return load_sweep(path)
+
+
+def _near(spec, case, unit, nb_d):
+    return {"sweep": spec.sweep_id, "case": case.case_id, "point": unit.tolist(), "nb_d": nb_d}
+
+
+def test_batch_chains_from_the_kept_solution(spec):
+    a, b, c = sorted(spec.cases, key=lambda k: k.point[CD0])
+    ua, ub, uc = spec.unit_points([a.point, b.point, c.point])
+    d_ab = float(np.sqrt(((ua - ub) ** 2).sum()))
+    first = runner.solve_case(a.inputs, near=_near(spec, a, ua, np.inf))
+    assert first["status"] == "optimal" and first["start"] != "primal-dual"
+    assert "warm_from" not in first
+    # b: the driver offers a's stored (float32) trajectory; the worker's kept Solution of a
+    # is as near, so b starts IPOPT from a's primal-dual optima
+    res = runner.solve_cases([(b.inputs, first["trajectory"], first["meshes"],
+                               _near(spec, b, ub, d_ab))])
+    second = res[0]
+    assert second["status"] == "optimal", second["message"]
+    assert second["start"] == "primal-dual" and second["warm_from"] == a.case_id
+    cold = solve(case_from_dict(dict(b.inputs)))
+    assert cold.status == "optimal"
+    assert second["summary"]["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=W_TOL)
+    assert set(runner._SOLVED) == {(spec.sweep_id, "direct", k.case_id) for k in (a, b)}
+
+
+def test_driver_guess_wins_when_nearer(spec):
+    """A kept Solution farther than the driver's neighbour is not used; the stored guess is."""
+    a, b, c = sorted(spec.cases, key=lambda k: k.point[CD0])
+    ua, ub, uc = spec.unit_points([a.point, b.point, c.point])
+    first = runner.solve_case(a.inputs, near=_near(spec, a, ua, np.inf))
+    # c with a neighbour nearer than a (distance 0: as if b were finished elsewhere)
+    other = runner.solve_case(c.inputs, guess=first["trajectory"], meshes=first["meshes"],
+                              near=_near(spec, c, uc, 0.0))
+    assert other["status"] == "optimal" and "warm_from" not in other
+    assert other["start"] != "primal-dual"
+    # another sweep's Solutions are never used
+    alien = dict(_near(spec, b, ub, np.inf), sweep="another-sweep")
+    assert runner._nearest_solved(alien, "direct") == (None, None)
