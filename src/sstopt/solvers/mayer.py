@@ -5,7 +5,9 @@ appends the running cost as a last state ``J_L`` (``dJ_L/dt = L``,
 ``J_L(0) = 0``, ``J = phi + J_L(tf)``).  This module converts guesses and
 solutions between a problem and its Mayer form: the extra state is the
 running integral of ``L`` along the guess, and its costate is 1
-(``dJ/dJ_L``) throughout.
+(``dJ/dJ_L``) throughout.  The one definition of that conversion: the
+driver and the indirect entry points (:func:`~sstopt.solvers.indirect.solve_indirect`,
+:func:`~sstopt.solvers.indirect.polish`) all use it.
 """
 
 from __future__ import annotations

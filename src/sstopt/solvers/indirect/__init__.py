@@ -33,7 +33,7 @@ Modules, each with one job (imports only go down this list):
 * :mod:`.newton` -- damped Newton on the residuals;
 * :mod:`.setup` -- a shooting problem with its inputs and starting points;
 * :mod:`.costates` -- costate estimates along a guess;
-* :mod:`.bolza` -- what the shooting can state; Lagrange costs as a state;
+* :mod:`.scope` -- what the shooting can state;
 * :mod:`.spline` -- not-a-knot cubic splines (the control between the nodes);
 * :mod:`.assemble` -- the checked solution and its verdict;
 * :mod:`.continuation` -- the march and the seed's continuation from scratch (B.1);
@@ -49,9 +49,9 @@ import importlib
 from typing import Any
 
 from .assemble import assemble_solution
-from .bolza import unsupported_features
 from .options import IndirectOptions
 from .polish import polish
+from .scope import unsupported_features
 from .setup import ShootingSetup, make_setup, seed_scales, start_from, stop_index, z_from_guess
 from .solve import solve_indirect
 

@@ -9,8 +9,9 @@ import numpy as np
 
 from ...problem.ocp import OptimalControlProblem
 from ...solution import Solution
-from .bolza import from_mayer, to_mayer, unsupported
+from ..mayer import from_mayer, to_mayer
 from .options import IndirectOptions
+from .scope import unsupported
 from .solve import solve_from
 
 __all__ = ["polish"]
@@ -60,9 +61,9 @@ def polish(problem: OptimalControlProblem, direct: Solution,
         reason = "the direct solution has no costate estimates"
     else:
         try:
-            pm, guess = to_mayer(problem, direct)
-            sol = from_mayer(solve_from(pm, guess, o, reference=direct, method="auto"),
-                             problem)
+            pm = problem.mayer_form()
+            sol = from_mayer(solve_from(pm, to_mayer(direct, problem, pm), o, reference=direct,
+                                        method="auto"), problem)
         except (RuntimeError, ValueError, np.linalg.LinAlgError) as exc:
             reason = f"the indirect solver raised {type(exc).__name__}: {exc}"
     elapsed = time.perf_counter() - t_start

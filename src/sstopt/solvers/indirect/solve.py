@@ -16,10 +16,11 @@ import numpy as np
 from ...problem.ocp import InitialGuess, OptimalControlProblem
 from ...solution import Solution, unsolved_solution
 from ...status import Status
+from ..mayer import from_mayer, to_mayer
 from .assemble import assemble_solution
-from .bolza import from_mayer, to_mayer, unsupported
 from .newton import NewtonResult
 from .options import IndirectOptions
+from .scope import unsupported
 from .setup import ShootingSetup, make_setup, refine_setup, start_from, stop_index
 
 # The continuation from scratch, the costate estimates and the search for lambda_Q = 0 are
@@ -67,7 +68,8 @@ def solve_indirect(problem: OptimalControlProblem, guess: InitialGuess | Solutio
         return unsolved_solution(problem, method, Status.NOT_CONVERGED,
                                  f"Indirect method: {why}.")
     user = problem
-    problem, guess = to_mayer(problem, guess)
+    problem = user.mayer_form()
+    guess = to_mayer(guess, user, problem)
     if guess is None or guess.costates is None:
         from .continuation import continuation_from_scratch  # noqa: PLC0415
         from .costates import estimate_costates, linear_guess  # noqa: PLC0415
@@ -115,7 +117,7 @@ def solve_from(problem: OptimalControlProblem, guess: InitialGuess | Solution,
 
     The first candidate that passes every check is returned; when none does,
     the last attempt, with ``info["active_set_attempts"]`` listing those tried.
-    ``problem`` is in Mayer form (see :mod:`.bolza`).
+    ``problem`` is in Mayer form (see :mod:`sstopt.solvers.mayer`).
     """
     attempts: list[Solution] = []
     s = stop_index(problem, o)
