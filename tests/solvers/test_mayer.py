@@ -14,7 +14,7 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
 from sstopt.problem.ocp import InitialGuess, OptimalControlProblem
-from sstopt.solvers.mayer import from_mayer, to_mayer
+from sstopt.solvers.mayer import to_mayer
 
 PKG = Path(__file__).resolve().parents[2] / "src" / "sstopt"
 
