@@ -176,6 +176,9 @@ BAD = [
     (["mission.mach0=true"], "mission.mach0", "true", "(0, 50]"),
     (["solver.max_iter=10.5"], "solver.max_iter", "10.5", "an integer"),
     (["mission.mach_0=3"], "mission.mach_0", "3", "mission.mach0"),
+    # without its table, or under a wrong one: matched on the last component
+    (["mach_0=3"], "mach_0", "3", "mission.mach0"),
+    (["initial.mach_0=3"], "initial.mach_0", "3", "mission.mach0"),
     (["vehicle.aero.cd0=0"], "vehicle.aero.cd0", "0", "vehicle.aero.CD0"),
     (["atmosphere.g_fps2=30"], "atmosphere.g_fps2", "30", "planet.g_fps2"),
     (["vehicle=3"], "vehicle", "3", "vehicle.<key>"),

@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from .schema import ConfigError
+
 __all__ = ["BYTES_PER_POINT", "BYTES_PER_POINT_SQUARED", "MEMORY_FRACTION",
            "REFINEMENT_CAP_INTERVALS", "available_memory_bytes", "check_envelope",
            "check_memory", "largest_collocation_points", "transcription_bytes"]
@@ -60,8 +62,6 @@ _SOURCES: dict[str, str] = {
 
 
 def _error(message: str, key: str = "case") -> Exception:
-    from .loader import ConfigError
-
     return ConfigError(message, key=key)
 
 

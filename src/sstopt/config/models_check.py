@@ -18,7 +18,7 @@ from ..models import (
     DeckError,
 )
 from .case import Case
-from .loader import ConfigError
+from .schema import ConfigError
 
 
 def _choice(key: str, value: str, choices) -> None:
