@@ -11,6 +11,10 @@ parameter space, to a case already solved to optimality; that neighbour's
 stored trajectory (a compact float32 guess, never a pickled ``Solution``)
 and its mesh history start the solve.  The first cases, with no neighbour
 yet, are the ones nearest the base case (one per worker), solved cold.
+Each worker process also keeps its last optimal ``Solution`` objects
+(:data:`WORKER_CACHE_SIZE`); a case starts from the nearest of them instead
+when it is at least as near as the driver's neighbour, so IPOPT restarts from
+its primal-dual optima (the cases of a task chain this way).
 
 Rerunning a sweep resumes it: cases already finished are read back from the
 database (also as warm-start neighbours) and not solved again.
