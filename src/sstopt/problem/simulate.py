@@ -26,10 +26,9 @@ import casadi as ca
 import numpy as np
 
 from .. import interrupt
+from .functions import shared_functions
 from .ocp import OptimalControlProblem
 
-_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_BY_STRUCTURE: dict = {}
 _ACCUM: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -63,15 +62,10 @@ def _relative_grid(edges: np.ndarray, t_eval: np.ndarray) -> np.ndarray | None:
 def _interval_function(pr: OptimalControlProblem, n_coef: int, grid: tuple[float, ...],
                        rtol: float, atol: float, bounded: tuple[bool, bool]) -> ca.Function:
     """One interval: ``(x0 scaled, [h, coefficients, bounds, scales, p]) -> (x_end, x at grid)``."""
-    key = (n_coef, grid, rtol, atol, bounded, pr.n_x, pr.n_u, pr.n_p)
+    key = ("interval", n_coef, grid, rtol, atol, bounded, pr.n_x, pr.n_u, pr.n_p)
     # Problems of one structure (the ascent of every design) share the integrator: the
     # parameter values and the scales are its inputs.
-    if pr.structure_key is not None:
-        per_problem = _BY_STRUCTURE.setdefault(pr.structure_key, {})
-        if len(_BY_STRUCTURE) > 64:
-            _BY_STRUCTURE.pop(next(iter(_BY_STRUCTURE)))
-    else:
-        per_problem = _CACHE.setdefault(pr.dynamics, {})
+    per_problem = shared_functions(pr)
     fn = per_problem.get(key)
     if fn is not None:
         return fn

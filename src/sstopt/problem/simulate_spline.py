@@ -18,12 +18,11 @@ fixed-step RK4, so the check keeps its meaning.
 
 from __future__ import annotations
 
-import weakref
-
 import casadi as ca
 import numpy as np
 
 from .. import interrupt
+from .functions import dynamics_function
 from .ocp import OptimalControlProblem
 from .simulate import IntegrationResult
 
@@ -36,28 +35,6 @@ __all__ = ["TIGHTER", "integrate_spline"]
 #: Running a thousand times tighter keeps the integrator's own error a few hundredths
 #: of the 1e-6 that the check accepts.
 TIGHTER = 1e-3
-
-_BY_DYNAMICS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_BY_STRUCTURE: dict = {}
-
-
-def _dynamics_function(pr: OptimalControlProblem) -> ca.Function:
-    """``(x, u, p) -> dx/dt`` (SX), one per problem structure."""
-    if pr.structure_key is not None:
-        fn = _BY_STRUCTURE.get(pr.structure_key)
-    else:
-        fn = _BY_DYNAMICS.get(pr.dynamics)
-    if fn is not None:
-        return fn
-    xs, us, ps = ca.SX.sym("x", pr.n_x), ca.SX.sym("u", pr.n_u), ca.SX.sym("p", pr.n_p)
-    fn = ca.Function("dynamics", [xs, us, ps], [ca.vertcat(pr.dynamics(xs, us, ps))])
-    if pr.structure_key is not None:
-        if len(_BY_STRUCTURE) > 64:
-            _BY_STRUCTURE.pop(next(iter(_BY_STRUCTURE)))
-        _BY_STRUCTURE[pr.structure_key] = fn
-    else:
-        _BY_DYNAMICS[pr.dynamics] = fn
-    return fn
 
 
 def integrate_spline(pr: OptimalControlProblem, control, x0, tf: float, t_eval,
@@ -92,7 +69,7 @@ def integrate_spline(pr: OptimalControlProblem, control, x0, tf: float, t_eval,
     scale = np.asarray(scale, float)
     pv = np.asarray(pr.parameter_values, float)
 
-    dyn = _dynamics_function(pr)
+    dyn = dynamics_function(pr)
     x = ca.MX.sym("x", nx)
     t = ca.MX.sym("t")
     E = ca.MX.sym("E", K + 1)

@@ -32,7 +32,6 @@ comparable between problems; a node is named by its time.
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,6 +39,7 @@ import casadi as ca
 import numpy as np
 
 from ..numeric import median
+from ..problem.functions import shared_functions
 from ..problem.ocp import OptimalControlProblem
 
 #: Grid points per control dimension for the pointwise minimisation of H.
@@ -105,7 +105,6 @@ class CertificateOptions:
     path_active: float = 1e-6
 
 
-_FUN_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 # The functions below are called on matrices of n columns, one point each: CasADi then
 # evaluates them column by column, as ``f.map(n)`` would, without building a mapped
@@ -114,13 +113,18 @@ _FUN_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _functions(pr: OptimalControlProblem) -> dict[str, ca.Function]:
-    """Compiled ``H``, ``dH/du`` and path functions of a problem (cached by its dynamics)."""
-    key = pr.dynamics
-    # the other functions that shape H and the transversality condition, held (not ids)
+    """Compiled ``H``, ``dH/du`` and path functions of a problem (kept per structure).
+
+    Problems of one ``structure_key`` share them (:mod:`sstopt.problem.functions`);
+    without one, they are kept with the dynamics and used again only while the
+    other functions that shape H and the transversality condition are the same objects.
+    """
+    store = shared_functions(pr)
     parts = (pr.objective, pr.path, getattr(pr, "lagrange", None), getattr(pr, "boundary", None))
-    hit = _FUN_CACHE.get(key)
+    hit = store.get("certificate")
     if (hit is not None and hit["shape"] == (pr.n_x, pr.n_u, pr.n_p, pr.n_path)
-            and all(a is b for a, b in zip(hit["parts"], parts, strict=True))):
+            and (pr.structure_key is not None
+                 or all(a is b for a, b in zip(hit["parts"], parts, strict=True)))):
         return hit
     x, u = ca.SX.sym("x", pr.n_x), ca.SX.sym("u", pr.n_u)
     p, lam = ca.SX.sym("p", pr.n_p), ca.SX.sym("lam", pr.n_x)
@@ -144,7 +148,7 @@ def _functions(pr: OptimalControlProblem) -> dict[str, ca.Function]:
     if getattr(pr, "n_boundary", 0):
         b = ca.vertcat(pr.boundary(x0, xf, tf, p))
         out["db_dtf"] = ca.Function("db", [x0, xf, tf, p], [ca.jacobian(b, tf)])
-    _FUN_CACHE[key] = out
+    store["certificate"] = out
     return out
 
 

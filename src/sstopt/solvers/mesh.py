@@ -20,12 +20,12 @@ accumulated), so they follow the switch as the solution converges.
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from ..problem.functions import dynamics_function
 from .collocation import RadauMesh, Transcription, _radau_matrices
 
 #: Smallest interval length, as a fraction of the horizon, the refinement creates.
@@ -74,20 +74,6 @@ class MeshError:
         return float(np.max(self.errors)) if self.errors.size else 0.0
 
 
-_F_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def _dynamics_function(pr) -> ca.Function:
-    """The problem's dynamics as one compiled ``SX`` function (cached by the dynamics)."""
-    hit = _F_CACHE.get(pr.dynamics)
-    if hit is not None and hit.size1_in(0) == pr.n_x and hit.size1_in(1) == pr.n_u:
-        return hit
-    x, u, p = ca.SX.sym("x", pr.n_x), ca.SX.sym("u", pr.n_u), ca.SX.sym("p", pr.n_p)
-    f = ca.Function("f", [x, u, p], [ca.vertcat(pr.dynamics(x, u, p))])
-    _F_CACHE[pr.dynamics] = f
-    return f
-
-
 def interval_errors(tr: Transcription, w: np.ndarray) -> MeshError:
     """Relative error of the dynamics on every interval of ``tr``'s mesh at the NLP point ``w``.
 
@@ -110,7 +96,7 @@ def interval_errors(tr: Transcription, w: np.ndarray) -> MeshError:
     hi = np.asarray(pr.u_upper, float)[:, None, None]
     Uc = np.clip(Uc, lo, hi)
     n = K * (d + 1)
-    fun = _dynamics_function(pr)              # on n columns: evaluated column by column
+    fun = dynamics_function(pr)              # on n columns: evaluated column by column
     F = np.asarray(fun(Xc.reshape(pr.n_x, n), Uc.reshape(pr.n_u, n),
                        np.asarray(pr.parameter_values, float))).reshape(pr.n_x, K, d + 1)
     h = np.asarray(tr.mesh.fractions, float)[None, :, None] * tf
