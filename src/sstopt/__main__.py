@@ -1,6 +1,6 @@
-"""``python -m sstopt``: the same as the ``sstopt`` command."""
+"""``python -m sstopt``: the same as the ``sstopt`` command (:mod:`sstopt._entry`)."""
 
-from .cli import main
+from ._entry import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -511,8 +511,7 @@ def _interrupted(exc: BaseException) -> int:
     from .studies.parallel import end_progress_line
 
     end_progress_line()
-    print("sstopt: interrupted", file=sys.stderr, flush=True)
-    return interrupt.exit_status(exc)
+    return interrupt.stopped(exc)
 
 
 def _main(argv: Sequence[str] | None) -> int:

@@ -106,7 +106,7 @@ def _interruptible(work):
         while worker.is_alive():
             worker.join(0.1)
     except KeyboardInterrupt as exc:
-        print("sstopt: interrupted", file=sys.stderr, flush=True)
+        print(interrupt.MESSAGE, file=sys.stderr, flush=True)
         sys.stdout.flush()
         os._exit(interrupt.exit_status(exc))
     if "error" in box:

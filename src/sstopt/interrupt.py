@@ -1,11 +1,12 @@
 """One interrupt contract for every command: SIGINT and SIGTERM stop the work quietly.
 
-The command line (:func:`sstopt.cli.main`) calls :func:`install` first thing:
+The ``sstopt`` command (:func:`sstopt._entry.main`, before it imports the
+command line) and :func:`sstopt.cli.main` call :func:`install` first thing:
 both signals then raise :class:`Interrupted` (a :class:`KeyboardInterrupt`,
 so every ``except KeyboardInterrupt`` and ``finally`` already does the right
-thing) in the main process; ``main`` catches it, prints one line and exits
-with :func:`exit_status` (130 for SIGINT, 143 for SIGTERM, the shell's
-convention 128 + signal number).
+thing) in the main process; ``main`` catches it, prints one line
+(:func:`stopped`, :data:`MESSAGE`) and exits with :func:`exit_status` (130
+for SIGINT, 143 for SIGTERM, the shell's convention 128 + signal number).
 
 Worker processes (the process pool of ``reproduce --jobs N``, the Dask
 workers of ``sweep run``) call :func:`quiet_worker`: they ignore SIGINT (a
@@ -27,8 +28,11 @@ import threading
 from collections.abc import Callable
 from typing import TextIO
 
-__all__ = ["Interrupted", "check", "exit_status", "filter_stderr", "install",
-           "quiet_worker", "received", "reset"]
+__all__ = ["MESSAGE", "Interrupted", "check", "exit_status", "filter_stderr", "install",
+           "quiet_worker", "received", "reset", "stopped"]
+
+#: The one line an interrupted command prints on stderr.
+MESSAGE = "sstopt: interrupted"
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _received: int | None = None
@@ -106,6 +110,16 @@ def exit_status(exc: BaseException | None = None) -> int:
     """130 for SIGINT (or a plain KeyboardInterrupt), 143 for SIGTERM."""
     signum = getattr(exc, "signum", None) or _received or signal.SIGINT
     return 128 + int(signum)
+
+
+def stopped(exc: BaseException | None = None) -> int:
+    """End an interrupted command: ignore further signals, print :data:`MESSAGE` on stderr.
+
+    Returns the exit status (:func:`exit_status`).
+    """
+    ignore_further()
+    print(MESSAGE, file=sys.stderr, flush=True)
+    return exit_status(exc)
 
 
 def ignore_further() -> None:

@@ -1,0 +1,66 @@
+"""The ``sstopt`` command's entry (sstopt/_entry.py): Ctrl-C while the command line imports.
+
+The console script and ``python -m sstopt`` call :func:`sstopt._entry.main`,
+which installs the interrupt handling (docs/interface.md, "Interrupts") before
+it imports :mod:`sstopt.cli`.  The signal is raised by the child process
+itself at a chosen import (a meta-path finder of the test's own script, no
+hook in the package), so it lands inside the command line's imports every
+time; before this entry, the same signal printed a KeyboardInterrupt traceback.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The child: raise ``SIG`` in itself when the module ``TARGET`` is first looked up.
+CHILD = """
+import os, signal, sys
+SIG, TARGET = int(sys.argv[1]), sys.argv[2]
+
+class Trip:
+    def find_spec(self, name, path=None, target=None):
+        if name == TARGET:
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), SIG)
+        return None
+
+sys.meta_path.insert(0, Trip())
+from sstopt._entry import main
+sys.exit(main(["config", "keys"]))
+"""
+
+
+@pytest.mark.parametrize("target", ["sstopt.cli", "argparse"])     # the CLI, one of its imports
+@pytest.mark.parametrize("sig,expected", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_while_the_command_line_imports_gives_one_line(target, sig, expected):
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(int(sig)), target],
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    assert proc.returncode == expected, proc.stderr[-3000:]
+    assert proc.stderr == "sstopt: interrupted\n"          # no traceback, one line
+    assert proc.stdout == ""                                 # the command never ran
+
+
+def test_the_entry_runs_the_command_line_and_restores_the_handlers(capsys):
+    from sstopt._entry import main
+
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert main(["--version"]) == 0
+    assert "0.1.0" in capsys.readouterr().out
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+def test_the_console_script_and_python_m_use_the_entry():
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["sstopt"] == "sstopt._entry:main"
+    main_py = (ROOT / "src" / "sstopt" / "__main__.py").read_text()
+    assert "from ._entry import main" in main_py
