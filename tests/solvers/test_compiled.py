@@ -96,13 +96,13 @@ def test_compiled_and_symbolic_optima_identical(cache):
 
 def test_async_queues_and_background_compiles(cache, monkeypatch):
     started = []
-    monkeypatch.setattr(compiled, "_spawn_compiler", started.append)
+    monkeypatch.setattr(compiled, "_spawn_worker", started.append)
     pr = brachistochrone()
     mesh = RadauMesh.uniform(3, 3)
     tr = transcribe(pr, mesh, compile_mode="async")
     info = tr.stats["compile"]
     assert not info["compiled"] and info["queued"]
-    assert started == [cache]
+    assert started == ["sstopt.solvers.compiled"]
     assert (cache / "compiling.lock").exists()
     compiled._drain_queue()                     # what the background process runs
     assert compiled.object_path(info["key"]).exists()

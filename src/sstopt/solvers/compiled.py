@@ -44,6 +44,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
@@ -212,7 +213,33 @@ def _compile_one(serialized: str, so: Path) -> None:
 def _enqueue(key: str, serialized: str) -> bool:
     """Queue the oracle for the background compiler; start it unless one runs."""
     root = cache_dir()
-    queue = root / "queue"
+    return enqueue(root / "queue", root / "compiling.lock", key, serialized, __name__)
+
+
+def enqueue(queue: Path, lock: Path, key: str, serialized: str, worker: str) -> bool:
+    """Queue a serialized function as job ``key``; start the background worker unless one runs.
+
+    Parameters
+    ----------
+    queue : Path
+        Folder of the jobs (``<key>.casadi``, written atomically).
+    lock : Path
+        The worker's lock file: one younger than :data:`STALE_LOCK_S` means a
+        worker runs and will take the job.
+    key : str
+        The job's name (its object's cache key).
+    serialized : str
+        ``casadi.Function.serialize()`` of the function to compile.
+    worker : str
+        The module the worker runs (``python -m worker``, niced, detached, with
+        this process's cache directory); it calls :func:`drain`.
+
+    Returns
+    -------
+    bool
+        False when the cache cannot be written or the worker cannot start (the
+        caller then stays symbolic).
+    """
     try:
         queue.mkdir(parents=True, exist_ok=True)
         job = queue / f"{key}.casadi"
@@ -220,33 +247,39 @@ def _enqueue(key: str, serialized: str) -> bool:
             tmp = queue / f".{key}.{os.getpid()}.tmp"
             tmp.write_text(serialized)
             os.replace(tmp, job)
-        lock = root / "compiling.lock"
         if lock.exists() and time.time() - lock.stat().st_mtime < STALE_LOCK_S:
             return True
         lock.unlink(missing_ok=True)
         fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
     except FileExistsError:
-        return True                           # another process just started a compiler
+        return True                           # another process just started a worker
     except OSError:
         return False                          # read-only or full cache: stay symbolic
     os.close(fd)
-    _spawn_compiler(root)
+    try:
+        _spawn_worker(worker)
+    except OSError:
+        lock.unlink(missing_ok=True)
+        return False
     return True
 
 
-def _spawn_compiler(root: Path) -> None:
-    """Start the background compiler (detached: it outlives this process if need be)."""
-    env = {**os.environ, "SSTOPT_CACHE_DIR": str(root)}
-    subprocess.Popen([sys.executable, "-m", "sstopt.solvers.compiled"], env=env,
+def _spawn_worker(module: str) -> None:
+    """Start ``python -m module`` niced and detached (it outlives this process if need be)."""
+    cmd = [sys.executable, "-m", module]
+    if shutil.which("nice"):
+        cmd = ["nice", "-n", "10", *cmd]     # leave the cores to the solves
+    subprocess.Popen(cmd, env={**os.environ, "SSTOPT_CACHE_DIR": str(cache_dir())},
                      stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                      stderr=subprocess.DEVNULL, start_new_session=True, close_fds=True)
 
 
-def _drain_queue() -> None:
-    """Background compiler: compile every queued NLP, one at a time, then exit."""
-    root = cache_dir()
-    queue = root / "queue"
-    lock = root / "compiling.lock"
+def drain(queue: Path, lock: Path, run_job: Callable[[Path], None]) -> None:
+    """The background worker's loop: ``run_job(job)`` for every queued job, oldest first.
+
+    ``run_job`` compiles one job (or marks it failed); the job file is then
+    removed, the lock kept fresh while jobs remain and removed at the end.
+    """
     try:
         while True:
             jobs = sorted(queue.glob("*.casadi"), key=lambda p: p.stat().st_mtime)
@@ -254,16 +287,27 @@ def _drain_queue() -> None:
                 break
             job = jobs[0]
             lock.touch()
-            so = object_path(job.stem, root)
-            try:
-                if not so.exists():
-                    _compile_one(job.read_text(), so)
-            except Exception:                 # noqa: BLE001 - a failed compile stays symbolic
-                so.parent.mkdir(parents=True, exist_ok=True)
-                so.with_suffix(".failed").write_text("compile failed\n")
+            run_job(job)
             job.unlink(missing_ok=True)
     finally:
         lock.unlink(missing_ok=True)
+
+
+def _compile_job(job: Path) -> None:
+    """Compile one queued NLP oracle unless its object exists; a failure leaves ``.failed``."""
+    so = object_path(job.stem, cache_dir())
+    try:
+        if not so.exists():
+            _compile_one(job.read_text(), so)
+    except Exception:                         # noqa: BLE001 - a failed compile stays symbolic
+        so.parent.mkdir(parents=True, exist_ok=True)
+        so.with_suffix(".failed").write_text("compile failed\n")
+
+
+def _drain_queue() -> None:
+    """Background compiler: compile every queued NLP, one at a time, then exit."""
+    root = cache_dir()
+    drain(root / "queue", root / "compiling.lock", _compile_job)
 
 
 if __name__ == "__main__":

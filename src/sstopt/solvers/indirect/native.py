@@ -38,7 +38,6 @@ import hashlib
 import os
 import shutil
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -162,60 +161,29 @@ def _compile_async(key: str, fn: ca.Function) -> bool:
     """Queue ``fn`` (serialized) for the background worker; start the worker unless one runs.
 
     The worker (``python -m sstopt.solvers.indirect.native``, niced, one at a
-    time) generates the C of every queued function and compiles it, so that
-    the solve in hand pays only the serialization.
+    time; :func:`sstopt.solvers.compiled.enqueue`) generates the C of every
+    queued function and compiles it, so that the solve in hand pays only the
+    serialization.
     """
     root = _root()
-    lock = root / "compiling.lock"
+    return compiled.enqueue(root, root / "compiling.lock", key, fn.serialize(), __name__)
+
+
+def _compile_job(job: Path) -> None:
+    """Compile one queued shooting function unless its object exists; else mark it failed."""
+    root = _root()
+    key = job.stem
     try:
-        root.mkdir(parents=True, exist_ok=True)
-        job = root / f"{key}.casadi"
-        if not job.exists():
-            tmp = root / f".{key}.{os.getpid()}.tmp"
-            tmp.write_text(fn.serialize())
-            os.replace(tmp, job)
-        if lock.exists() and time.time() - lock.stat().st_mtime < compiled.STALE_LOCK_S:
-            return True
-        lock.unlink(missing_ok=True)
-        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-    except FileExistsError:
-        return True                           # another process just started the worker
-    except OSError:
-        return False                          # read-only or full cache: stay symbolic
-    os.close(fd)
-    cmd = [sys.executable, "-m", "sstopt.solvers.indirect.native"]
-    if shutil.which("nice"):
-        cmd = ["nice", "-n", "10", *cmd]     # leave the cores to the solves
-    try:
-        subprocess.Popen(cmd, env={**os.environ, "SSTOPT_CACHE_DIR": str(root.parent)},
-                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, start_new_session=True, close_fds=True)
-    except OSError:
-        lock.unlink(missing_ok=True)
-        return False
-    return True
+        if not (root / f"{key}.so").exists():
+            compile_sync(key, ca.Function.deserialize(job.read_text()))
+    except Exception:                         # noqa: BLE001 - a failed compile stays symbolic
+        (root / f"{key}.failed").write_text("compile failed\n")
 
 
 def _worker() -> None:
     """Background worker: compile every queued function, oldest first, then exit."""
     root = _root()
-    lock = root / "compiling.lock"
-    try:
-        while True:
-            jobs = sorted(root.glob("*.casadi"), key=lambda p: p.stat().st_mtime)
-            if not jobs:
-                break
-            job = jobs[0]
-            lock.touch()
-            key = job.stem
-            try:
-                if not (root / f"{key}.so").exists():
-                    compile_sync(key, ca.Function.deserialize(job.read_text()))
-            except Exception:                 # noqa: BLE001 - a failed compile stays symbolic
-                (root / f"{key}.failed").write_text("compile failed\n")
-            job.unlink(missing_ok=True)
-    finally:
-        lock.unlink(missing_ok=True)
+    compiled.drain(root, root / "compiling.lock", _compile_job)
 
 
 class _TempDir:
