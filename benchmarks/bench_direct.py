@@ -27,6 +27,8 @@ import sys
 import tempfile
 import time
 
+from _common import finish, stats
+
 FRESH = r"""
 import json, time
 w0, c0 = time.perf_counter(), time.process_time()
@@ -54,10 +56,6 @@ def _process(env: dict) -> dict:
     wall = time.perf_counter() - t0
     data = json.loads(out.stdout)
     return {"wall": wall, "status": data["status"], "W": data["W_ratio"]}
-
-
-def _stats(xs) -> dict:
-    return {"median": statistics.median(xs), "min": min(xs), "max": max(xs), "n": len(xs)}
 
 
 def main() -> None:
@@ -129,13 +127,10 @@ def main() -> None:
         cpu = f"{statistics.median(cpus):7.3f}" if cpus else f"{'':7s}"
         print(f"{name:52s} {statistics.median(walls):9.3f} {min(walls):7.3f} {max(walls):7.3f} "
               f"{cpu}  {st}  {rs[-1]['W']:.10f}")
-        report[name] = {"wall": _stats(walls), "cpu": _stats(cpus) if cpus else None,
+        report[name] = {"wall": stats(walls), "cpu": stats(cpus) if cpus else None,
                         "status": st, "W_ratio": rs[-1]["W"], "runs": rs}
-    print(f"{runs} runs each; load average {os.getloadavg()[0]:.2f} (timings are comparable "
-          f"only on an idle machine; the CPU column is steadier under load)")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(report, fh, indent=1)
+    finish(report, args.json, f"{runs} runs each; timings are comparable only on an idle "
+           f"machine; the CPU column is steadier under load")
 
 
 if __name__ == "__main__":

@@ -52,6 +52,8 @@ import subprocess
 import sys
 import time
 
+from _common import finish
+
 HEAT_LIMIT = 2.48e5          # BTU/ft^2, the seed's heat-constrained case
 
 
@@ -449,11 +451,8 @@ def main() -> None:
               f"{entry['W_ratio_difference']:+.2e} ({verdict}); Dymos re-simulated W(tf)/W0 "
               f"{entry['dymos']['last'].get('W_ratio_resimulated', float('nan')):.9f}")
         report["cases"][label] = entry
-    print(f"load average {os.getloadavg()[0]:.2f} (timings are only comparable on an idle "
-          f"machine; the pairs A B A B share its load)")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(report, fh, indent=1)
+    finish(report, args.json, "timings are only comparable on an idle machine; the pairs "
+           "A B A B share its load")
 
 
 if __name__ == "__main__":

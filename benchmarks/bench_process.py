@@ -27,6 +27,8 @@ import sys
 import tempfile
 import time
 
+from _common import finish, stats
+
 IMPORTS = ("import sstopt.cli, sstopt.config.loader, sstopt.solvers.driver, "
            "sstopt.solvers.direct, sstopt.solvers.indirect, sstopt.report.export, "
            "sstopt.problem.ascent")
@@ -89,10 +91,6 @@ def _importtime(env: dict) -> dict:
     return groups
 
 
-def _stats(xs) -> dict:
-    return {"median": statistics.median(xs), "min": min(xs), "max": max(xs), "n": len(xs)}
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5)
@@ -130,17 +128,14 @@ def main() -> None:
         print(f"{name:40s} {statistics.median(walls):9.3f} {min(walls):7.3f} "
               f"{max(walls):7.3f} {statistics.median(cpus):7.3f}  {st}  "
               f"{'' if w is None else f'{w:.12f}'}")
-        report[name] = {"wall": _stats(walls), "cpu": _stats(cpus), "status": st, "runs": rs}
+        report[name] = {"wall": stats(walls), "cpu": stats(cpus), "status": st, "runs": rs}
     keys = sorted({k for r in imptime for k in r})
     med = {k: statistics.median(r.get(k, 0.0) for r in imptime) for k in keys}
     print("import time of solve --json (own time of the modules, median s): "
           + ", ".join(f"{k} {v:.3f}" for k, v in med.items()))
     report["importtime_s"] = med
-    print(f"{runs} runs each; load average {os.getloadavg()[0]:.2f} (timings are comparable "
-          f"only on an idle machine; the CPU column is steadier under load)")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(report, fh, indent=1)
+    finish(report, args.json, f"{runs} runs each; timings are comparable only on an idle "
+           f"machine; the CPU column is steadier under load")
 
 
 if __name__ == "__main__":
