@@ -186,6 +186,11 @@ def upgrade(info: dict) -> bool:
 
 
 # ----------------------------------------------------------------------
+def cc_command(c_file: Path, out: Path) -> list[str]:
+    """The command that compiles ``c_file`` into the shared object ``out`` (:data:`CFLAGS`)."""
+    return [shutil.which(compiler()) or compiler(), *CFLAGS, str(c_file), "-o", str(out), "-lm"]
+
+
 def _compile_one(serialized: str, so: Path) -> None:
     """Generate the C of the NLP's functions, compile it, publish ``so`` atomically."""
     so.parent.mkdir(parents=True, exist_ok=True)
@@ -200,8 +205,7 @@ def _compile_one(serialized: str, so: Path) -> None:
         finally:
             os.chdir(cwd)
         out = Path(tmp) / "nlp.so"
-        subprocess.run([shutil.which(compiler()) or compiler(), *CFLAGS, str(c_file), "-o",
-                        str(out), "-lm"], check=True, capture_output=True, timeout=3600)
+        subprocess.run(cc_command(c_file, out), check=True, capture_output=True, timeout=3600)
         meta = {"c_source_sha256": hashlib.sha256(c_file.read_bytes()).hexdigest(),
                 "casadi": ca.__version__, "compiler": compiler_identity(compiler()),
                 "flags": list(CFLAGS), "format": FORMAT,

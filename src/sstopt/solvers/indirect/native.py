@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import shutil
 import subprocess
 import tempfile
 import time
@@ -140,18 +139,14 @@ def _write_source(key: str, fn: ca.Function, directory: Path) -> Path:
     return directory / f"shoot_{key}.c"
 
 
-def _cc_command(c_file: Path, out: Path) -> list[str]:
-    cc = shutil.which(compiled.compiler()) or compiled.compiler()
-    return [cc, *compiled.CFLAGS, str(c_file), "-o", str(out), "-lm"]
-
-
 def compile_sync(key: str, fn: ca.Function) -> Path:
     """Compile ``fn`` (object key ``key``) now; the object is published atomically."""
     root = _root()
-    with _TempDir(root) as tmp:
-        c_file = _write_source(key, fn, tmp)
-        obj = tmp / f"{key}.so"
-        subprocess.run(_cc_command(c_file, obj), check=True, capture_output=True,
+    root.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=root, prefix=".build-", ignore_cleanup_errors=True) as tmp:
+        c_file = _write_source(key, fn, Path(tmp))
+        obj = Path(tmp) / f"{key}.so"
+        subprocess.run(compiled.cc_command(c_file, obj), check=True, capture_output=True,
                        timeout=3600)
         os.replace(obj, root / f"{key}.so")
     return root / f"{key}.so"
@@ -184,21 +179,6 @@ def _worker() -> None:
     """Background worker: compile every queued function, oldest first, then exit."""
     root = _root()
     compiled.drain(root, root / "compiling.lock", _compile_job)
-
-
-class _TempDir:
-    """A temporary build directory inside ``root`` (removed on exit)."""
-
-    def __init__(self, root: Path):
-        self.root = root
-
-    def __enter__(self) -> Path:
-        self.root.mkdir(parents=True, exist_ok=True)
-        self.path = Path(tempfile.mkdtemp(dir=self.root, prefix=".build-"))
-        return self.path
-
-    def __exit__(self, *exc) -> None:
-        shutil.rmtree(self.path, ignore_errors=True)
 
 
 if __name__ == "__main__":
