@@ -160,7 +160,7 @@ class PropulsionDeck:
     COLUMNS: ClassVar[tuple[str, str]] = ("thrust_lb", "fuel_flow_lb_s")
 
     @classmethod
-    def read(cls, path, thrust_axis_deg: float = 0.0) -> PropulsionDeck:
+    def read(cls, path, thrust_axis_deg: float = Scramjet.thrust_axis_deg) -> PropulsionDeck:
         """Read and check the deck at ``path`` (the fuel flow may not be negative)."""
         return cls(read_deck(path, cls.AXES, cls.COLUMNS, nonnegative=("fuel_flow_lb_s",)),
                    thrust_axis_deg)
