@@ -11,7 +11,7 @@ import multiprocessing as mp
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any, TextIO
 
@@ -99,28 +99,13 @@ def run_tasks(tasks: Sequence[tuple[Callable[..., Any], tuple]], jobs: int = 1,
     """Run ``fn(*args)`` for every task; return the results in task order.
 
     ``jobs > 1`` uses that many worker processes; ``jobs == 1`` runs in this
-    process.  Exceptions propagate (after the other tasks are cancelled).
+    process.  Exceptions propagate (after the other tasks are cancelled).  The
+    tasks are independent nodes of :func:`run_graph`, started in task order.
     """
-    results: list[Any] = [None] * len(tasks)
-    if jobs <= 1 or len(tasks) <= 1:
-        for i, (fn, args) in enumerate(tasks):
-            results[i] = fn(*args)
-            if progress:
-                progress.advance()
-        return results
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=_context(),
-                               initializer=interrupt.quiet_worker)
-    try:
-        futures = {pool.submit(fn, *args): i for i, (fn, args) in enumerate(tasks)}
-        for fut in as_completed(futures):
-            results[futures[fut]] = fut.result()
-            if progress:
-                progress.advance()
-    except BaseException:
-        _stop_pool(pool)
-        raise
-    pool.shutdown(wait=True)
-    return results
+    names = [f"task {i:06d}" for i in range(len(tasks))]   # sorted as the tasks are
+    run = run_graph({n: Node(fn, args) for n, (fn, args) in zip(names, tasks, strict=True)},
+                    jobs, progress)
+    return [run.values[n] for n in names]
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
@@ -258,13 +243,13 @@ def run_graph(nodes: Mapping[str, Node], jobs: int = 1,
         if progress:
             progress.advance(note=name)
 
-    if jobs <= 1:
+    if jobs <= 1 or len(nodes) <= 1:
         while pending:
             name = ready()[0]
             pending.discard(name)
             finish(name, _timed(nodes[name].fn, args_of(name)))
         return run
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=_context(),
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(nodes)), mp_context=_context(),
                                initializer=interrupt.quiet_worker)
     running: dict[Any, str] = {}
     try:
