@@ -450,6 +450,27 @@ class PiecewisePolynomialControl:
             np.minimum(out, self.upper, out=out)
         return out
 
+    def at(self, t: np.ndarray) -> np.ndarray:
+        """Control values at every time of ``t`` (n_u by t.size): the same interval
+        choice, Horner sums and clipping as a call at each time, bit for bit."""
+        t = np.asarray(t, float)
+        starts = np.asarray(self.starts, float)
+        k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, starts.size - 1)
+        s = t - starts[k]
+        n = max(len(c) for ci in self.coefficients for c in ci)
+        C = np.zeros((len(self.coefficients), starts.size, n))   # leading zeros: same sums
+        for i, ci in enumerate(self.coefficients):
+            for j, c in enumerate(ci):
+                C[i, j, n - len(c):] = c
+        acc = np.zeros((C.shape[0], t.size))
+        for j in range(n):
+            acc = acc * s + C[:, k, j]
+        if self.lower is not None:
+            acc = np.maximum(acc, np.asarray(self.lower, float)[:, None])
+        if self.upper is not None:
+            acc = np.minimum(acc, np.asarray(self.upper, float)[:, None])
+        return acc
+
 
 def _boundary_errors(sol: Solution, x0: np.ndarray, xf: np.ndarray) -> dict[str, float]:
     """Change of each boundary function from the solution to the re-simulation, in its scale."""

@@ -18,7 +18,7 @@ from sstopt.problem.ocp import InitialGuess
 from sstopt.seed import seed_results
 from sstopt.solvers import DirectCollocation, DirectOptions, solve
 from sstopt.solvers.collocation import RadauMesh, transcribe
-from sstopt.solvers.direct import NLP_POINTS, _control_at, _control_polynomials
+from sstopt.solvers.direct import NLP_POINTS, _control_polynomials
 
 SEED = seed_results()["table2_final_values"]
 
@@ -157,7 +157,8 @@ def test_control_polynomials_interpolate_and_evaluate_at_once(baseline_solution)
     pr = s.problem.with_scales(None)
     tr = transcribe(pr, RadauMesh.uniform(10, 5), compile_mode="off")
     tf, _, u = tr.unpack(tr.pack(s.as_guess()))
-    control, C = _control_polynomials(tr, u, tf)
+    control = _control_polynomials(tr, u, tf)
+    C = np.asarray(control.coefficients)
     tb = tr.mesh.breakpoints * tf
     tc = tr.tau_colloc.reshape(10, 5) * tf
     uc = u.reshape(u.shape[0], 10, 5)
@@ -166,7 +167,7 @@ def test_control_polynomials_interpolate_and_evaluate_at_once(baseline_solution)
             ref = np.polyfit(tc[k] - tb[k], uc[i, k], 4)
             assert np.allclose(C[i, k], ref, rtol=1e-9, atol=1e-14)
     t = np.concatenate([tr.tau_nodes * tf, np.linspace(-1.0, tf + 1.0, 37)])
-    assert np.array_equal(_control_at(control, C, t), np.array([control(v) for v in t]).T)
+    assert np.array_equal(control.at(t), np.array([control(v) for v in t]).T)
 
 
 def test_dynamic_pressure_limit_holds_on_the_resimulated_flight(baseline_solution):

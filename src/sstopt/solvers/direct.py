@@ -454,8 +454,8 @@ def _unique_nodes(tr: Transcription) -> np.ndarray:
 def _control_polynomials(tr: Transcription, u: np.ndarray, tf: float):
     """Per-interval Lagrange polynomials through the Radau control values: ``u(t)``.
 
-    Returns the control and its coefficients (n_u, K, d), highest power first in
-    ``t - t_k``.  (``numpy.polyfit`` per interval: a batched Vandermonde solve is 1 ms
+    Coefficients highest power first in ``t - t_k``; ``control.at`` evaluates it at many
+    times at once.  (``numpy.polyfit`` per interval: a batched Vandermonde solve is 1 ms
     faster per solve but moves the coefficients by 1e-16, which moves the next mesh
     level's start and the optimum by 1e-12, and a one-pass re-simulation across the
     control's jumps, tests/test_solution.py, by 2e-5: kept bitwise as it was.)
@@ -464,43 +464,29 @@ def _control_polynomials(tr: Transcription, u: np.ndarray, tf: float):
     tb = tr.mesh.breakpoints * tf
     tc = tr.tau_colloc.reshape(K, d) * tf
     uc = u.reshape(u.shape[0], K, d)
-    C = np.array([[np.polyfit(tc[k] - tb[k], uc[i, k], d - 1) for k in range(K)]
-                  for i in range(u.shape[0])]).reshape(u.shape[0], K, d)
+    coefs = tuple(tuple(tuple(float(c) for c in np.polyfit(tc[k] - tb[k], uc[i, k], d - 1))
+                        for k in range(K)) for i in range(u.shape[0]))
     pr = tr.problem
-    control = PiecewisePolynomialControl(tuple(float(v) for v in tb[:-1]),
-                                         tuple(tuple(tuple(row) for row in ci.tolist())
-                                               for ci in C),
-                                         tuple(map(float, pr.u_lower)),
-                                         tuple(map(float, pr.u_upper)))
-    return control, C
-
-
-def _control_at(control: PiecewisePolynomialControl, C: np.ndarray, t: np.ndarray):
-    """``control(t)`` at every time of ``t`` at once (the same interval choice and Horner sums)."""
-    starts = np.asarray(control.starts)
-    k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, starts.size - 1)
-    s = t - starts[k]
-    acc = np.zeros((C.shape[0], t.size))
-    for j in range(C.shape[2]):
-        acc = acc * s + C[:, k, j]
-    return np.clip(acc, np.asarray(control.lower)[:, None], np.asarray(control.upper)[:, None])
+    return PiecewisePolynomialControl(tuple(float(v) for v in tb[:-1]), coefs,
+                                      tuple(map(float, pr.u_lower)),
+                                      tuple(map(float, pr.u_upper)))
 
 
 def _guess_from(tr: Transcription, res: NLPResult) -> InitialGuess:
     tf, x, u = tr.unpack(res.w)
     keep = _unique_nodes(tr)
-    control, C = _control_polynomials(tr, u, tf)
+    control = _control_polynomials(tr, u, tf)
     t = tr.tau_nodes[keep] * tf
-    return InitialGuess(t=t, x=x[:, keep], u=_control_at(control, C, t))
+    return InitialGuess(t=t, x=x[:, keep], u=control.at(t))
 
 
 def _solution(tr: Transcription, res: NLPResult, method: str) -> Solution:
     pr = tr.problem
     tf, x, u = tr.unpack(res.w)
     keep = _unique_nodes(tr)
-    control, C = _control_polynomials(tr, u, tf)
+    control = _control_polynomials(tr, u, tf)
     t = tr.tau_nodes[keep] * tf
-    uu = _control_at(control, C, t)
+    uu = control.at(t)
     lam = tr.costates(res)[:, keep]
     sens = dict(zip(pr.parameter_names, (float(v) for v in -res.lam_p), strict=True))
     sol = Solution(problem=pr, method=method, status=Status.NOT_CONVERGED, message="", t=t,
