@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from .io import json_safe
+from .problem.functions import shared_functions
 from .problem.ocp import InitialGuess, OptimalControlProblem
 from .problem.simulate import integrate_piecewise
 from .problem.simulate_spline import integrate_spline
@@ -288,11 +289,10 @@ class Solution:
         if not sim.success or sim.y.shape[1] != t_all.size:
             return {"resim_path_max_violation": math.inf,
                     "resim_path_worst": {"message": str(sim.message)}}
-        u = np.column_stack([np.atleast_1d(np.asarray(self.control(ti), float))
-                             for ti in t_all])
-        xs, us = ca.SX.sym("x", pr.n_x), ca.SX.sym("u", pr.n_u)
-        ps = ca.SX.sym("p", pr.n_p)
-        G = ca.Function("g", [xs, us, ps], [ca.vertcat(pr.path(xs, us, ps))])
+        c = self.control
+        u = (c.at_times(t_all) if isinstance(c, PiecewisePolynomialControl) else
+             np.column_stack([np.atleast_1d(np.asarray(c(ti), float)) for ti in t_all]))
+        G = _path_function(pr)
         pv = np.repeat(np.asarray(pr.parameter_values, float).reshape(-1, 1), t_all.size, 1)
         g = np.asarray(G.map(t_all.size)(sim.y, u, pv), float).reshape(pr.n_path, -1)
         lo = np.asarray(pr.path_check_lower if pr.path_check_lower is not None
@@ -450,7 +450,7 @@ class PiecewisePolynomialControl:
             np.minimum(out, self.upper, out=out)
         return out
 
-    def at(self, t: np.ndarray) -> np.ndarray:
+    def at_times(self, t: np.ndarray) -> np.ndarray:
         """Control values at every time of ``t`` (n_u by t.size): the same interval
         choice, Horner sums and clipping as a call at each time, bit for bit."""
         t = np.asarray(t, float)
@@ -470,6 +470,23 @@ class PiecewisePolynomialControl:
         if self.upper is not None:
             acc = np.minimum(acc, np.asarray(self.upper, float)[:, None])
         return acc
+
+
+def _path_function(pr: OptimalControlProblem) -> ca.Function:
+    """``(x, u, p) -> path functions`` (SX), kept per problem structure.
+
+    Without a ``structure_key`` it is kept with the dynamics and used again only for
+    the same ``path`` object.
+    """
+    store = shared_functions(pr)
+    hit = store.get("path")
+    if hit is not None and (pr.structure_key is not None or hit[0] is pr.path):
+        return hit[1]
+    xs, us = ca.SX.sym("x", pr.n_x), ca.SX.sym("u", pr.n_u)
+    ps = ca.SX.sym("p", pr.n_p)
+    fn = ca.Function("g", [xs, us, ps], [ca.vertcat(pr.path(xs, us, ps))])
+    store["path"] = (pr.path, fn)
+    return fn
 
 
 def _boundary_errors(sol: Solution, x0: np.ndarray, xf: np.ndarray) -> dict[str, float]:

@@ -167,7 +167,7 @@ def test_control_polynomials_interpolate_and_evaluate_at_once(baseline_solution)
             ref = np.polyfit(tc[k] - tb[k], uc[i, k], 4)
             assert np.allclose(C[i, k], ref, rtol=1e-9, atol=1e-14)
     t = np.concatenate([tr.tau_nodes * tf, np.linspace(-1.0, tf + 1.0, 37)])
-    assert np.array_equal(control.at(t), np.array([control(v) for v in t]).T)
+    assert np.array_equal(control.at_times(t), np.array([control(v) for v in t]).T)
 
 
 def test_dynamic_pressure_limit_holds_on_the_resimulated_flight(baseline_solution):

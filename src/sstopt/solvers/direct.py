@@ -454,7 +454,7 @@ def _unique_nodes(tr: Transcription) -> np.ndarray:
 def _control_polynomials(tr: Transcription, u: np.ndarray, tf: float):
     """Per-interval Lagrange polynomials through the Radau control values: ``u(t)``.
 
-    Coefficients highest power first in ``t - t_k``; ``control.at`` evaluates it at many
+    Coefficients highest power first in ``t - t_k``; ``control.at_times`` evaluates it at many
     times at once.  (``numpy.polyfit`` per interval: a batched Vandermonde solve is 1 ms
     faster per solve but moves the coefficients by 1e-16, which moves the next mesh
     level's start and the optimum by 1e-12, and a one-pass re-simulation across the
@@ -477,7 +477,7 @@ def _guess_from(tr: Transcription, res: NLPResult) -> InitialGuess:
     keep = _unique_nodes(tr)
     control = _control_polynomials(tr, u, tf)
     t = tr.tau_nodes[keep] * tf
-    return InitialGuess(t=t, x=x[:, keep], u=control.at(t))
+    return InitialGuess(t=t, x=x[:, keep], u=control.at_times(t))
 
 
 def _solution(tr: Transcription, res: NLPResult, method: str) -> Solution:
@@ -486,7 +486,7 @@ def _solution(tr: Transcription, res: NLPResult, method: str) -> Solution:
     keep = _unique_nodes(tr)
     control = _control_polynomials(tr, u, tf)
     t = tr.tau_nodes[keep] * tf
-    uu = control.at(t)
+    uu = control.at_times(t)
     lam = tr.costates(res)[:, keep]
     sens = dict(zip(pr.parameter_names, (float(v) for v in -res.lam_p), strict=True))
     sol = Solution(problem=pr, method=method, status=Status.NOT_CONVERGED, message="", t=t,
