@@ -168,3 +168,41 @@ def test_grid_hamiltonian_numpy_path_equals_casadi(baseline_solution):
     assert np.array_equal(grid_hamiltonian(wrong, X, U, Lm, pv), ref)
     scalar_only = dataclasses.replace(pr, numeric_dynamics=lambda x, u: [float(v) for v in x])
     assert np.array_equal(grid_hamiltonian(scalar_only, X, U, Lm, pv), ref)
+
+
+def test_pointwise_gap_on_broadcast_arrays_is_the_repeated_grid_bitwise(baseline_solution):
+    """The pointwise minimisation through numeric_dynamics on broadcast (node x control)
+    arrays gives the gaps of the grid of repeated columns exactly; a numeric_dynamics that
+    does not broadcast, or disagrees with CasADi, falls back to that grid."""
+    from sstopt.solvers import certificate as cert
+
+    pr = baseline_solution.problem
+    rng = np.random.default_rng(5)
+    n = 40
+    cols = rng.integers(0, baseline_solution.t.size, n)
+    nodes = cert.NodeData(t=baseline_solution.t[cols], x=baseline_solution.x[:, cols],
+                          u=baseline_solution.u[:, cols],
+                          lam=baseline_solution.costates[:, cols], nu_u=np.zeros((1, n)),
+                          mu_path=np.zeros((0, n)), tf=baseline_solution.tf, tf_free=True)
+    pv = np.asarray(pr.parameter_values, float)
+    Hv = cert.grid_hamiltonian(pr, nodes.x, nodes.u, nodes.lam, pv)
+    where = np.ones(n, bool)
+    where[::3] = False
+    grid = cert._grid(pr)
+    idx = np.flatnonzero(where)
+    m = grid.shape[1]
+    rep = cert.grid_hamiltonian(pr, np.repeat(nodes.x[:, idx], m, axis=1), np.tile(
+        grid, (1, idx.size)), np.repeat(nodes.lam[:, idx], m, axis=1), pv).reshape(idx.size, m)
+    outer = cert._outer_hamiltonian(pr, nodes.x[:, idx], nodes.lam[:, idx], grid, pv)
+    assert outer is not None and np.array_equal(outer, rep)
+    gap = cert._pointwise_gap(pr, nodes, Hv, where)
+    assert np.array_equal(gap[idx], np.maximum(Hv[idx] - rep.min(axis=1), 0.0))
+    assert np.all(gap[~where] == 0.0) and np.max(gap) > 0.0    # random u: not the minimum
+    flat_only = dataclasses.replace(pr, numeric_dynamics=lambda x, u: np.asarray(
+        pr.numeric_dynamics(np.reshape(x, (pr.n_x, -1)), np.reshape(u, (pr.n_u, -1)))))
+    assert cert._outer_hamiltonian(flat_only, nodes.x[:, idx], nodes.lam[:, idx], grid,
+                                   pv) is None
+    assert np.array_equal(cert._pointwise_gap(flat_only, nodes, Hv, where), gap)
+    wrong = dataclasses.replace(pr, numeric_dynamics=lambda x, u: 1.01 * np.asarray(
+        pr.numeric_dynamics(x, u)))
+    assert cert._outer_hamiltonian(wrong, nodes.x[:, idx], nodes.lam[:, idx], grid, pv) is None

@@ -200,7 +200,9 @@ class OptimalControlProblem:
     check_reachable : callable or None
         ``check_reachable()`` raises :class:`ProblemInfeasible` with a proof
         when no trajectory can exist; cheap (milliseconds), so solvers run it
-        before a warm start too.  None: no proof is attempted.
+        before a warm start too.  A function of the problem alone (the same
+        outcome on every call): the direct solver keeps its outcome with the
+        callable.  None: no proof is attempted.
     basin_states : tuple of str
         States whose final values tell distinct local optima apart (with
         ``tf``): a warm start whose answer moves them far from the start's is

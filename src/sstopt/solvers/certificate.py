@@ -32,7 +32,7 @@ comparable between problems; a node is named by its time.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
@@ -87,6 +87,10 @@ class NodeData:
     tf: float
     tf_free: bool
     dphi_dtf: float = 0.0
+    #: Evaluations of the certificate's functions at these nodes (:func:`_at_nodes`), so
+    #: that the switching function of the refinement and the certificate share them; not
+    #: an argument (a ``dataclasses.replace`` copy starts with none).
+    evaluations: dict = field(default_factory=dict, init=False, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -163,14 +167,32 @@ def _grid(pr: OptimalControlProblem) -> np.ndarray:
     return np.array([a.ravel() for a in np.meshgrid(*axes, indexing="ij")])
 
 
+def _at_nodes(pr: OptimalControlProblem, nodes: NodeData, name: str) -> tuple[np.ndarray, ...]:
+    """The outputs of ``_functions(pr)[name]`` ("H" or "g") at the nodes (read-only arrays).
+
+    Evaluated once per node set, function and parameter values (kept in
+    ``nodes.evaluations``): :func:`switching_function` and :func:`certify` read the same.
+    """
+    fn = _functions(pr)[name]
+    pv = np.asarray(pr.parameter_values, float)
+    key = (name, pv.tobytes())
+    hit = nodes.evaluations.get(key)
+    if hit is not None and hit[0] is fn:
+        return hit[1]
+    args = (nodes.x, nodes.u, nodes.lam, pv) if name == "H" else (nodes.x, nodes.u, pv)
+    out = tuple(np.asarray(v) for v in fn(*args))
+    for a in out:
+        a.flags.writeable = False
+    nodes.evaluations[key] = (fn, out)
+    return out
+
+
 def switching_function(pr: OptimalControlProblem, nodes: NodeData) -> np.ndarray:
     """``dH/du`` at every collocation point (n_u by n), with ``mu^T dg/du`` of the path rows."""
-    fun = _functions(pr)
     n = nodes.t.size
-    pv = np.asarray(pr.parameter_values, float)
-    sigma = np.asarray(fun["H"](nodes.x, nodes.u, nodes.lam, pv)[1])
+    sigma = _at_nodes(pr, nodes, "H")[1].copy()
     if pr.n_path:
-        gu = np.asarray(fun["g"](nodes.x, nodes.u, pv)[1]).reshape(pr.n_path, n, pr.n_u)
+        gu = _at_nodes(pr, nodes, "g")[1].reshape(pr.n_path, n, pr.n_u)
         sigma = sigma + np.einsum("pn,pnu->un", nodes.mu_path, gu)
     return sigma
 
@@ -191,10 +213,8 @@ def certify(pr: OptimalControlProblem, nodes: NodeData,
         points with the control on a bound (``control_on_bounds_fraction``).
     """
     o = options or CertificateOptions()
-    fun = _functions(pr)
     n = nodes.t.size
-    pv = np.asarray(pr.parameter_values, float)
-    Hv, Hu, terms = (np.asarray(v) for v in fun["H"](nodes.x, nodes.u, nodes.lam, pv))
+    Hv, Hu, terms = _at_nodes(pr, nodes, "H")
     Hv = Hv.ravel()
     S = float(np.max(terms)) if n else 0.0
     S = S if S > 0.0 else 1.0
@@ -237,8 +257,7 @@ def certify(pr: OptimalControlProblem, nodes: NodeData,
 def _path_checks(pr, nodes: NodeData, sigma, S: float, o: CertificateOptions):
     """Sign and complementarity of the path multipliers; active points; augmented dH/du."""
     n = nodes.t.size
-    pv = np.asarray(pr.parameter_values, float)
-    g, gu = (np.asarray(v) for v in _functions(pr)["g"](nodes.x, nodes.u, pv))
+    g, gu = _at_nodes(pr, nodes, "g")
     gu = gu.reshape(pr.n_path, n, pr.n_u)
     sigma = sigma + np.einsum("pn,pnu->un", nodes.mu_path, gu)
     ps = np.asarray(pr.path_scale, float)[:, None]
@@ -267,11 +286,13 @@ def _pointwise_gap(pr, nodes: NodeData, Hv: np.ndarray, where: np.ndarray):
         return None
     m = grid.shape[1]
     idx = np.flatnonzero(where)
-    X = np.repeat(nodes.x[:, idx], m, axis=1)
-    Lm = np.repeat(nodes.lam[:, idx], m, axis=1)
-    Ug = np.tile(grid, (1, idx.size))
     pv = np.asarray(pr.parameter_values, float)
-    Hg = grid_hamiltonian(pr, X, Ug, Lm, pv).reshape(idx.size, m)
+    Hg = _outer_hamiltonian(pr, nodes.x[:, idx], nodes.lam[:, idx], grid, pv)
+    if Hg is None:
+        X = np.repeat(nodes.x[:, idx], m, axis=1)
+        Lm = np.repeat(nodes.lam[:, idx], m, axis=1)
+        Ug = np.tile(grid, (1, idx.size))
+        Hg = grid_hamiltonian(pr, X, Ug, Lm, pv).reshape(idx.size, m)
     gap = np.zeros(nodes.t.size)
     gap[idx] = np.maximum(Hv[idx] - Hg.min(axis=1), 0.0)
     return gap
@@ -308,6 +329,44 @@ def grid_hamiltonian(pr: OptimalControlProblem, X: np.ndarray, U: np.ndarray, Lm
                     and np.max(np.abs(H[:k] - ref)) <= 1e-10 * max(size, 1e-300)):
                 return H
     return np.asarray(fun["H_value"](X, U, Lm, pv)).ravel()
+
+
+def _outer_hamiltonian(pr: OptimalControlProblem, x: np.ndarray, lam: np.ndarray,
+                       grid: np.ndarray, pv: np.ndarray) -> np.ndarray | None:
+    """``H`` at every node (columns of ``x``, ``lam``) and grid control (columns of ``grid``).
+
+    The grid of :func:`grid_hamiltonian` (every node repeated for every control), with
+    ``numeric_dynamics`` evaluated on broadcast arrays instead: states ``(n_x, n, 1)``
+    against controls ``(n_u, 1, m)``, so that what depends on the state alone (atmosphere,
+    speed, thrust) is computed once per node rather than once per grid point; each
+    element is the same arithmetic as on the repeated columns.  Checked against the CasADi
+    Hamiltonian on the first :data:`SPOT_CHECK_POINTS` points to 1e-10, as
+    :func:`grid_hamiltonian` checks its own; None when the problem's ``numeric_dynamics``
+    does not broadcast (or disagrees, or there is a running cost): use that function.
+    Measured on the baseline warm start (60 nodes x 41 angles): 0.4 ms instead of 1.2 ms.
+    """
+    nd = pr.numeric_dynamics
+    n, m = x.shape[1], grid.shape[1]
+    if nd is None or pr.lagrange is not None or n * m <= 2 * SPOT_CHECK_POINTS:
+        return None
+    try:
+        with np.errstate(all="ignore"):
+            f = np.asarray(nd(x[:, :, None], grid[:, None, :]), float)
+    except Exception:  # noqa: BLE001 - a numeric_dynamics that does not broadcast
+        return None
+    if f.shape != (pr.n_x, n, m):
+        return None
+    H = np.sum(lam[:, :, None] * f, axis=0)                       # (n, m)
+    k = SPOT_CHECK_POINTS
+    rows, cols = np.divmod(np.arange(k), m)                       # the first k grid points
+    ref = np.asarray(_functions(pr)["H_value"](x[:, rows], grid[:, cols], lam[:, rows],
+                                                pv)).ravel()
+    size = float(np.max(np.abs(ref))) if np.all(np.isfinite(ref)) else math.nan
+    Hk = H[rows, cols]
+    if (np.all(np.isfinite(Hk)) and math.isfinite(size)
+            and np.max(np.abs(Hk - ref)) <= 1e-10 * max(size, 1e-300)):
+        return H
+    return None
 
 
 def node_data(tr, res) -> NodeData:

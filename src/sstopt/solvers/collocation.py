@@ -89,10 +89,10 @@ class RadauMesh:
         """Number of intervals."""
         return len(self.fractions)
 
-    @property
+    @functools.cached_property
     def breakpoints(self) -> np.ndarray:
-        """Interval boundaries in tau (intervals + 1 values)."""
-        return np.concatenate([[0.0], np.cumsum(self.fractions)])
+        """Interval boundaries in tau (intervals + 1 values; read-only, computed once)."""
+        return _read_only(np.concatenate([[0.0], np.cumsum(self.fractions)]))
 
     def refined(self) -> RadauMesh:
         """Every interval split in two (knots fixed)."""
@@ -113,13 +113,26 @@ class RadauMesh:
         b[np.asarray(self.free_knots, int)] = tau
         return RadauMesh(tuple(float(v) for v in np.diff(b)), self.degree)
 
-    @property
+    @functools.cached_property
     def nodes(self) -> np.ndarray:
-        """tau at every state node: each interval's start then its collocation points."""
-        c = np.asarray(ca.collocation_points(self.degree, "radau"))
+        """tau at every state node: each interval's start then its collocation points.
+
+        Read-only, computed once per mesh (the solve path reads it a dozen times).
+        """
+        c = np.concatenate([[0.0], radau_points(self.degree)])
         b = self.breakpoints
-        return np.concatenate([b[k] + self.fractions[k] * np.concatenate([[0.0], c])
-                               for k in range(self.intervals)])
+        return _read_only((b[:-1, None] + np.asarray(self.fractions)[:, None] * c).ravel())
+
+
+@functools.lru_cache(maxsize=16)
+def radau_points(d: int) -> np.ndarray:
+    """The ``d`` Radau IIA points on (0, 1] (``casadi.collocation_points``; read-only)."""
+    return _read_only(np.asarray(ca.collocation_points(d, "radau"), float))
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
 
 
 @functools.lru_cache(maxsize=16)

@@ -19,6 +19,7 @@ accumulated), so they follow the switch as the solution converges.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -26,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from ..problem.functions import dynamics_function
-from .collocation import RadauMesh, Transcription, _radau_matrices
+from .collocation import RadauMesh, Transcription, _radau_matrices, radau_points
 
 #: Smallest interval length, as a fraction of the horizon, the refinement creates.
 MIN_FRACTION = 1e-6
@@ -52,6 +53,18 @@ def _integration_matrix(d: int) -> tuple[np.ndarray, np.ndarray]:
     # C[r, j]: derivative at point j (1..d) of basis r (0..d); x'(c_j) = sum_r C[r, j] x_r
     A = np.linalg.inv(C[1:, :].T)
     return c, A
+
+
+@functools.lru_cache(maxsize=16)
+def _check_matrices(d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For degree ``d``: the state and control polynomials at the ``d + 1`` check points
+    (``Mx``, ``Mu``) and the check rule's integration matrix ``A`` (read-only, once per degree)."""
+    tau_n = np.concatenate([[0.0], radau_points(d)])
+    c2, A2 = _integration_matrix(d + 1)
+    out = (_lagrange(tau_n, c2), _lagrange(tau_n[1:], c2), A2)
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 @dataclass(frozen=True)
@@ -84,10 +97,8 @@ def interval_errors(tr: Transcription, w: np.ndarray) -> MeshError:
     pr = tr.problem
     d, K = tr.mesh.degree, tr.mesh.intervals
     tf, X, U = tr.unpack(w)
-    tau_n = np.concatenate([[0.0], np.asarray(ca.collocation_points(d, "radau"))])
-    c2, A2 = _integration_matrix(d + 1)
-    Mx = _lagrange(tau_n, c2)                  # state polynomial at the check points
-    Mu = _lagrange(tau_n[1:], c2)              # control polynomial at the check points
+    # state and control polynomials at the check points, the check rule's integration matrix
+    Mx, Mu, A2 = _check_matrices(d)
     Xk = X.reshape(pr.n_x, K, d + 1)
     Uk = U.reshape(pr.n_u, K, d)
     Xc = np.einsum("ikj,aj->ika", Xk, Mx)      # (n_x, K, d+1)
@@ -251,14 +262,15 @@ def refine_mesh(mesh: RadauMesh, errors: np.ndarray, options: RefinementOptions,
     """
     d = mesh.degree
     b = mesh.breakpoints
-    knots = [float(b[0])]
-    for k in range(mesh.intervals):
-        e = errors[k]
-        parts = 1
-        if e > options.tol:
-            parts = int(min(options.max_split,
-                            max(2, math.ceil((e / options.tol) ** (1.0 / (d + 1))))))
-        knots.extend(float(v) for v in np.linspace(b[k], b[k + 1], parts + 1)[1:])
+    bl = b.tolist()
+    knots = [bl[0]]
+    for k, e in enumerate(np.asarray(errors, float).tolist()):
+        if not e > options.tol:
+            knots.append(bl[k + 1])     # = numpy.linspace(b[k], b[k + 1], 2)[1:], exactly
+            continue
+        parts = int(min(options.max_split,
+                        max(2, math.ceil((e / options.tol) ** (1.0 / (d + 1))))))
+        knots.extend(np.linspace(b[k], b[k + 1], parts + 1)[1:].tolist())
     kn = np.asarray(knots)
     free: list[float] = []
     for s in sorted(v for v in switches_tau if 0.0 < v < 1.0):
