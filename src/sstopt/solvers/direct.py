@@ -36,6 +36,7 @@ from ..status import Status
 from .basins import guard_basin
 from .certificate import CertificateOptions
 from .collocation import NLPResult, RadauMesh, Transcription, transcribe
+from .interpolate import INTERPOLATE_MAX_ERROR, interpolate
 from .mesh import RefinementOptions
 from .options import DirectOptions
 from .refinement import arc_control, assess
@@ -222,14 +223,19 @@ class DirectCollocation:
         return self._refine(problem, [lv], cap, log, points or {})
 
     def _solve_level(self, problem, g, mesh, cap, log, label, points=None,
-                     tol=None) -> tuple[_Level, float | None]:
+                     tol=None, previous=None) -> tuple[_Level, float | None]:
         """Solve on one mesh; lift the final-time cap while the answer sits on it.
 
         ``points`` (a warm start's :data:`NLP_POINTS`) holds the primal-dual optima of
         the guess's NLPs: when this mesh's NLP is one of them, IPOPT starts from it
         (``start="primal-dual"``), and from ``g`` with IPOPT's default initialisation if
-        that fails.  (The "primal" initialisation, a small barrier and bound push from
-        ``g``, saves an iteration or two per level but let the 30-interval refinement of
+        that fails.  Otherwise ``previous``, a solved level ``(tr, res)`` of another mesh,
+        is interpolated onto this mesh's NLP, multipliers included
+        (:func:`~sstopt.solvers.interpolate.interpolate`), and IPOPT starts "primal-dual"
+        from there; unless it then converges fully (``Solve_Succeeded``), the level is
+        solved again from ``g`` as without it.  (The "primal" initialisation, a small
+        barrier and bound push from ``g``, saves an iteration or two per level but let the
+        30-interval refinement of
         tests/solvers/test_basins.py's design 1 jump from the tf = 182 s optimum to the
         worse one at 371 s: not used.)
         """
@@ -243,11 +249,17 @@ class DirectCollocation:
                             compile_mode=o.compile_mode)
             build = time.perf_counter() - t0
             point = points.get(tr.key) if points and tr.key is not None else None
+            start = "primal-dual"
+            if point is None and previous is not None:
+                p = interpolate(*previous, tr)
+                point, start = (p.w, p.lam_w, p.lam_g), "interpolated"
             if point is not None:
                 res = tr.solve(point[0], start="primal-dual", lam_w0=point[1], lam_g0=point[2],
                                tol=tol)
-                log.append(_entry(label, mesh, res, build, pr, "primal-dual", tol or o.nlp_tol))
+                log.append(_entry(label, mesh, res, build, pr, start, tol or o.nlp_tol))
                 build = 0.0
+                if start == "interpolated" and res.return_status != "Solve_Succeeded":
+                    point = None        # only a full convergence is kept (see the docstring)
             if point is None or not res.success:
                 g = g() if callable(g) else g
                 res = tr.solve(tr.pack(g), tol=tol)
@@ -260,7 +272,7 @@ class DirectCollocation:
                 return lv, cap
             # On the cap: not an optimum of the free-time problem.  Lift it.
             cap = min(2.0 * cap, problem.tf_upper)
-            g, points = _guess_from(tr, res), None
+            g, points, previous = _guess_from(tr, res), None, None
 
     def _refine(self, problem, levels: list[_Level], cap, log, points=None) -> Solution:
         """Refine the mesh where the error estimate asks, with knots on the switches.
@@ -303,7 +315,10 @@ class DirectCollocation:
                 # accurate already, but too coarse or unconfirmed: a second, finer mesh
                 mesh = a.tr.mesh.refined()
             g = functools.partial(_guess_from, a.tr, lv.res)    # needed without a point only
-            nxt, cap = self._solve_level(problem, g, mesh, cap, log, "refine", points)
+            # a level accurate enough starts the next one primal-dual (INTERPOLATE_MAX_ERROR)
+            previous = (a.tr, lv.res) if a.error.worst <= INTERPOLATE_MAX_ERROR else None
+            nxt, cap = self._solve_level(problem, g, mesh, cap, log, "refine", points,
+                                         previous=previous)
             if not nxt.res.success:
                 stop = (f"IPOPT stopped with {nxt.res.return_status} on the refined mesh of "
                         f"{mesh.intervals} intervals")
