@@ -94,6 +94,10 @@ class RadauMesh:
         """Interval boundaries in tau (intervals + 1 values; read-only, computed once)."""
         return _read_only(np.concatenate([[0.0], np.cumsum(self.fractions)]))
 
+    def __getstate__(self) -> dict:
+        """Pickle the fields alone (not the arrays computed from them)."""
+        return {k: self.__dict__[k] for k in ("fractions", "degree", "free_knots")}
+
     def refined(self) -> RadauMesh:
         """Every interval split in two (knots fixed)."""
         return RadauMesh(tuple(f / 2.0 for f in self.fractions for _ in range(2)), self.degree)

@@ -67,3 +67,37 @@ def test_driver_guess_wins_when_nearer(spec):
     # another sweep's Solutions are never used
     alien = dict(_near(spec, b, ub, np.inf), sweep="another-sweep")
     assert runner._nearest_solved(alien, "direct") == (None, None)
+
+
+def test_driver_neighbour_with_its_nlp_points_starts_primal_dual(spec):
+    """A worker that did not solve the neighbour (another worker did) starts IPOPT
+    primal-dual from the NLP points the driver sends with the neighbour's trajectory, and
+    reaches the cold start's optimum; the trajectory alone starts from a point."""
+    a, b, _c = sorted(spec.cases, key=lambda k: k.point[CD0])
+    ua, ub = spec.unit_points([a.point, b.point])
+    first = runner.solve_case(a.inputs, near=_near(spec, a, ua, np.inf))
+    assert first["status"] == "optimal" and first["nlp_points"]
+    runner._SOLVED.clear()                        # b goes to another worker process
+    near = _near(spec, b, ub, float(np.sqrt(((ua - ub) ** 2).sum())))
+    (res,) = runner.solve_cases([(b.inputs, first["trajectory"], first["meshes"], near,
+                                  first["nlp_points"])])
+    assert res["status"] == "optimal" and "warm_from" not in res
+    assert res["start"] == "primal-dual"
+    runner._SOLVED.clear()
+    (alone,) = runner.solve_cases([(b.inputs, first["trajectory"], first["meshes"], near)])
+    assert alone["status"] == "optimal" and alone["start"] != "primal-dual"
+    cold = solve(case_from_dict(dict(b.inputs)))
+    for r in (res, alone):
+        assert r["summary"]["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=W_TOL)
+
+
+def test_planner_keeps_the_points_of_the_most_recent_neighbours(monkeypatch):
+    monkeypatch.setattr(runner, "DRIVER_POINTS", 2)
+    pl = runner._Planner(np.array([[0.0], [0.5], [1.0]]))
+    for k, x in enumerate((0.1, 0.6, 0.9)):
+        pl.add_finished(np.array([x]), f"n{k}", b"", None, {"key": k})
+    assert sorted(pl.points) == [1, 2]            # the oldest dropped
+    i, nb = pl.next()
+    assert nb[0] == pl.neighbours[int(pl.best_nb[i])][0]
+    assert pl.points_of(i) == pl.points.get(int(pl.best_nb[i]))
+    assert pl.points_of(0) is None and pl.points_of(1) == {"key": 1}

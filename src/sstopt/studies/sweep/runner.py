@@ -57,10 +57,13 @@ class CompactGuess(InitialGuess):
 
     ``meshes`` (intervals of each mesh level of the neighbour's solve) lets
     the direct solver start on the neighbour's last-but-one mesh, as it does
-    for a ``Solution`` guess.
+    for a ``Solution`` guess.  ``nlp_points``, when given, are the primal-dual
+    optima of the neighbour's NLPs (``Solution.info["nlp_points"]``): IPOPT then
+    starts from them on the meshes they belong to, as from a kept Solution.
     """
 
     meshes: tuple[int, ...] | None = None
+    nlp_points: dict | None = None
 
 
 #: Optimal Solutions a worker process keeps for warm starts (:func:`solve_case`), the most
@@ -68,6 +71,14 @@ class CompactGuess(InitialGuess):
 #: (``info["nlp_points"]``), from which IPOPT restarts in ~10 iterations instead of ~50 from
 #: a stored trajectory; 64 of them cost a few MB of worker memory.
 WORKER_CACHE_SIZE = 64
+
+#: Finished neighbours whose NLP points (``Solution.info["nlp_points"]``, about 30 kB each)
+#: the driver keeps to send with the warm starts it plans (the most recent; older ones go
+#: as a trajectory alone).  A worker that has not kept the neighbour's Solution itself
+#: then still starts IPOPT primal-dual: measured on the 100-case benchmark sweep, in one
+#: process with two alternating worker caches (two workers), 69 of the 98 warm starts came
+#: from a stored trajectory alone (IPOPT's default initialisation) without them.
+DRIVER_POINTS = 256
 
 #: ``(sweep_id, method, case_id) -> (unit point, Solution)``, per worker process.
 _SOLVED: OrderedDict[tuple[str, str, str], tuple[np.ndarray, Any]] = OrderedDict()
@@ -111,7 +122,8 @@ def _keep_solved(near: Mapping[str, Any] | None, method: str, sol: Any) -> None:
 
 def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes | None = None,
                meshes: list[int] | None = None,
-               near: Mapping[str, Any] | None = None) -> dict[str, Any]:
+               near: Mapping[str, Any] | None = None,
+               points: dict | None = None) -> dict[str, Any]:
     """Solve one case on a worker; returns a small, picklable dict.
 
     Parameters
@@ -130,12 +142,16 @@ def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes |
         it, the solve starts from the nearest optimal Solution this worker process
         kept (:data:`WORKER_CACHE_SIZE`) when that one is at least as near as the
         neighbour, and an optimal answer is kept in turn.
+    points : dict, optional
+        The primal-dual optima of the neighbour's NLPs (its ``nlp_points``), sent
+        with ``guess``: IPOPT starts from them where the meshes agree.
 
     Returns
     -------
     dict
         ``status``, ``message``, ``summary`` (the JSON figures), ``trajectory``
-        (compact blob), ``meshes``, ``solve_s``, ``wall_s``, ``cpu_s`` (CPU
+        (compact blob), ``meshes``, ``nlp_points`` (of an optimal answer, for the
+        warm starts of others), ``solve_s``, ``wall_s``, ``cpu_s`` (CPU
         seconds of the worker process), ``worker``, ``worker_rss_mb``, ``start``
         (how IPOPT started the first NLP: "primal-dual", "cold", ...) and, when
         a kept Solution started the solve, ``warm_from`` (its case id).
@@ -143,6 +159,7 @@ def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes |
     """
     from ... import __version__
     from ...config.loader import case_from_dict
+    from ...solvers.direct import NLP_POINTS
     from ...solvers.driver import solve
 
     t0, c0 = time.perf_counter(), time.process_time()
@@ -154,7 +171,8 @@ def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes |
             out["warm_from"] = kept_id
         elif guess is not None:
             t, x, u = decode_trajectory(guess)
-            g = CompactGuess(t=t, x=x, u=u, meshes=tuple(meshes) if meshes else None)
+            g = CompactGuess(t=t, x=x, u=u, meshes=tuple(meshes) if meshes else None,
+                             nlp_points=points or None)
         sol = solve(case, method=method, guess=g)
         _keep_solved(near, method, sol)
         nlp_log = sol.info.get("log") or [{}]
@@ -168,6 +186,8 @@ def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes |
                    trajectory=encode_trajectory(sol.t, sol.x, sol.u),
                    meshes=list(sol.info.get("meshes") or []) or None,
                    solve_s=float(sol.timings.get("total", math.nan)))
+        if sol.status == "optimal" and sol.info.get(NLP_POINTS):
+            out["nlp_points"] = sol.info[NLP_POINTS]
     except Exception as exc:  # noqa: BLE001 - reported as the case's result
         out.update(status="error", message=f"{type(exc).__name__}: {exc}", summary=None)
     out["wall_s"] = time.perf_counter() - t0
@@ -179,13 +199,15 @@ def solve_case(inputs: Mapping[str, Any], method: str = "direct", guess: bytes |
 def solve_cases(batch: list[tuple[Any, ...]], method: str = "direct") -> list[dict[str, Any]]:
     """Solve several cases in one task, one after the other: :func:`solve_case` of each.
 
-    ``batch`` holds ``(inputs, guess, meshes)`` or ``(inputs, guess, meshes, near)``
-    per case, each with its own warm-start neighbour, as :func:`solve_case` takes
-    them.  One task for a few cases spares the scheduler's per-task work
-    (:data:`MAX_BATCH`); with ``near``, each case after the first can start from
-    the Solution of the one before (kept by the worker), the nearest to it.
+    ``batch`` holds ``(inputs, guess, meshes)``, ``(inputs, guess, meshes, near)`` or
+    ``(inputs, guess, meshes, near, points)`` per case, each with its own warm-start
+    neighbour, as :func:`solve_case` takes them.  One task for a few cases spares the
+    scheduler's per-task work (:data:`MAX_BATCH`); with ``near``, each case after the
+    first can start from the Solution of the one before (kept by the worker), the nearest
+    to it.
     """
-    return [solve_case(m[0], method, m[1], m[2], m[3] if len(m) > 3 else None) for m in batch]
+    return [solve_case(m[0], method, m[1], m[2], m[3] if len(m) > 3 else None,
+                       m[4] if len(m) > 4 else None) for m in batch]
 
 
 def batch_size(remaining: int, threads: int) -> int:
@@ -231,11 +253,16 @@ class _Planner:
         self.best_d = np.full(m, np.inf)
         self.best_nb = np.full(m, -1)
         self.neighbours: list[tuple[str, bytes, list[int] | None]] = []
+        self.points: dict[int, dict] = {}     # neighbour -> its NLP points (DRIVER_POINTS)
 
     def add_finished(self, point: np.ndarray, case_id: str, blob: bytes,
-                     meshes: list[int] | None) -> None:
+                     meshes: list[int] | None, points: dict | None = None) -> None:
         k = len(self.neighbours)
         self.neighbours.append((case_id, blob, meshes))
+        if points:
+            self.points[k] = points
+            while len(self.points) > DRIVER_POINTS:
+                self.points.pop(next(iter(self.points)))
         if self.unit.shape[0]:
             d = np.sqrt(((self.unit - point) ** 2).sum(axis=1))
             closer = d < self.best_d
@@ -247,7 +274,10 @@ class _Planner:
         return bool(np.any(np.isfinite(self.best_d[self.remaining])))
 
     def next(self) -> tuple[int, tuple[str, bytes, list[int] | None] | None]:
-        """Index of the next case and its neighbour (None: solve cold)."""
+        """Index of the next case and its neighbour (None: solve cold).
+
+        The neighbour's NLP points, when kept, are :meth:`points_of` it.
+        """
         idx = np.flatnonzero(self.remaining)
         if idx.size == 0:
             raise StopIteration
@@ -262,6 +292,11 @@ class _Planner:
             nb = None
         self.remaining[i] = False
         return i, nb
+
+    def points_of(self, i: int) -> dict | None:
+        """The NLP points kept for case ``i``'s neighbour (None: none kept, or cold)."""
+        k = int(self.best_nb[i])
+        return self.points.get(k) if k >= 0 else None
 
 
 # ---------------------------------------------------------------------------
@@ -575,7 +610,8 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
                 members.append((i, nb_id))
                 near = {"sweep": sid, "case": cid, "point": planner.unit[i].tolist(),
                         "nb_d": float(planner.best_d[i])} if warm else None
-                batch.append((store.inputs(cid), blob, meshes, near))
+                pts = planner.points_of(i) if nb is not None else None
+                batch.append((store.inputs(cid), blob, meshes, near, pts))
                 if nb is None:
                     break
             if not members:
@@ -622,7 +658,7 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
                 if res["status"] == "optimal":
                     if warm and res.get("trajectory"):
                         planner.add_finished(planner.unit[i], todo[i][0], res["trajectory"],
-                                             res.get("meshes"))
+                                             res.get("meshes"), res.get("nlp_points"))
                     ok += 1
                 else:
                     bad += 1
