@@ -18,8 +18,10 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
+from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 
 from ..config.case import Case
 from ..io import atomic_write_bytes
@@ -37,6 +39,11 @@ MODEL_FIGURES: tuple[str, ...] = ("fig02_drag_polar.png", "fig03_thrust.png", "f
 """File names written by :func:`model_figures`, in order."""
 
 _M = TypeVar("_M")
+
+#: zlib level of the PNG files (lossless at any level).  Pillow's default, 6, took 30 ms to
+#: encode the 990 x 880 Figure 5 and 1 takes 21 ms for an 8 % larger file (CPU, Pillow
+#: 13, measured on this machine): the level that costs least of a report's render time.
+PNG_COMPRESS_LEVEL = 1
 
 
 def _labelled(models: _M | Mapping[str, _M], default_label: str) -> dict[str, _M]:
@@ -70,17 +77,37 @@ def _with_others(text: str, others: list[str]) -> str:
     return f"{text}; coincides with {', '.join(others)}" if others else text
 
 
-def _new_figure(figsize=(6.4, 4.8)) -> Figure:
-    fig = Figure(figsize=figsize, dpi=110, layout="constrained")
+def _new_figure(figsize=(6.4, 4.8), *, dpi: float | None = 110,
+                layout: str | None = "constrained") -> Figure:
+    """A figure on its own Agg canvas (no pyplot); ``dpi=None``: matplotlib's default."""
+    fig = Figure(figsize=figsize, dpi=dpi, layout=layout)
     FigureCanvasAgg(fig)
     return fig
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str]) -> Path:
-    """Render ``fig`` as PNG and write it atomically to ``path``; return the path."""
+    """Render ``fig`` as PNG and write it atomically to ``path``; return the path.
+
+    A figure with constrained layout is laid out once, from the extents of its
+    texts, and then drawn once with the layout fixed: ``savefig`` would draw it
+    twice (a full draw without output, in which the layout runs, then the
+    output).  The PNG is compressed at zlib level :data:`PNG_COMPRESS_LEVEL`.
+    """
+    _fix_layout(fig)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
+    fig.savefig(buf, format="png", metadata={"Software": None},
+                pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return atomic_write_bytes(path, buf.getvalue())
+
+
+def _fix_layout(fig: Figure) -> None:
+    """Run ``fig``'s constrained layout now and keep its positions (no layout engine left)."""
+    engine = fig.get_layout_engine()
+    if not isinstance(engine, ConstrainedLayoutEngine) or not fig.axes:
+        return
+    engine.execute(fig)
+    with rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
 
 
 def fig02_drag_polar(aero: NewtonianForebody | Mapping[str, NewtonianForebody],

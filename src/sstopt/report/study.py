@@ -15,17 +15,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..io import atomic_write_text  # noqa: E402
-from ..seed import seed_results  # noqa: E402
-from ..solution import Solution  # noqa: E402
-from .figures import model_figures, save_figure  # noqa: E402
-from .summary import CFG_LABELS, HEAT_LABELS, headline_lines, summary_blocks  # noqa: E402
-from .text import Block, fmt, fmt_diff  # noqa: E402
+from ..io import atomic_write_text
+from ..seed import seed_results
+from ..solution import Solution
+from .figures import _new_figure, model_figures, save_figure
+from .summary import CFG_LABELS, HEAT_LABELS, headline_lines, summary_blocks
+from .text import Block, fmt, fmt_diff
 
 __all__ = ["Block", "figure_nodes", "headline_lines", "render_html", "render_markdown",
            "report_blocks", "write_figures", "write_report", "write_study"]
@@ -40,7 +35,8 @@ def fig12_carpet(carpet: Mapping[str, Sequence[Mapping]], path: str | Path) -> P
     Lines of constant SFC0 (C3 levels) and of constant C_D0 across them;
     only optimal grid points are drawn.
     """
-    fig, ax = plt.subplots(figsize=(7.0, 5.2))
+    fig = _new_figure((7.0, 5.2), dpi=None, layout=None)     # its own Agg canvas, no pyplot
+    ax = fig.add_subplot()
     styles = {"unconstrained": "-", "constrained": "--"}
     for heat, rows in carpet.items():
         ok = [r for r in rows if r["status"] == "optimal"]
@@ -73,7 +69,8 @@ def fig12_carpet(carpet: Mapping[str, Sequence[Mapping]], path: str | Path) -> P
 
 def fig13_heat_trade(points: Sequence[Mapping], path: str | Path) -> Path:
     """Payload-heat-load trade: W(tf)/W0 against the heat-load limit (beyond the seed)."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    fig = _new_figure((6.4, 4.6), dpi=None, layout=None)
+    ax = fig.add_subplot()
     ok = [p for p in points if p["status"] == "optimal"]
     bad = [p for p in points if p["status"] != "optimal"]
     ax.plot([p["heat_load_BTU_ft2"] for p in ok], [p["W_ratio"] for p in ok], "o-", ms=4,
