@@ -111,3 +111,32 @@ def test_async_queues_and_background_compiles(cache, monkeypatch):
     tr2 = transcribe(pr, mesh, compile_mode="async")
     assert tr2.stats["compile"]["compiled"]
     assert tr2.solve(tr2.pack(pr.initial_guess())).success
+
+
+def _fake_compiler(path, version: str):
+    path.write_text(f"#!/bin/sh\necho 'fakecc {version}'\n")
+    path.chmod(0o755)
+
+
+def test_compiler_identity_is_remembered_by_the_compiler_files_stamp(cache, monkeypatch):
+    """A fresh process reads ``cc --version`` from the cache; a changed compiler is run again."""
+    cc = cache / "fakecc"
+    _fake_compiler(cc, "1.0")
+    compiled.compiler_identity.cache_clear()
+    try:
+        first = compiled.compiler_identity(str(cc))
+        assert first == f"{cc}: fakecc 1.0"
+        assert (cache / compiled.IDENTITIES_FILE).exists()
+        compiled.compiler_identity.cache_clear()        # as a fresh process
+
+        def no_run(*args, **kwargs):
+            raise AssertionError("cc --version was run although its answer is remembered")
+
+        with monkeypatch.context() as m:
+            m.setattr(compiled.subprocess, "run", no_run)
+            assert compiled.compiler_identity(str(cc)) == first
+        _fake_compiler(cc, "2.0.1")                     # upgraded in place: a new stamp
+        compiled.compiler_identity.cache_clear()
+        assert compiled.compiler_identity(str(cc)) == f"{cc}: fakecc 2.0.1"
+    finally:
+        compiled.compiler_identity.cache_clear()

@@ -87,17 +87,68 @@ def compiler() -> str:
 
 @functools.lru_cache(maxsize=8)
 def compiler_identity(cc: str) -> str | None:
-    """First line of ``cc --version``, or None when there is no working compiler."""
+    """First line of ``cc --version``, or None when there is no working compiler.
+
+    The answer is remembered in the cache directory (``compilers.json``) under the
+    stamp of the compiler's file (:func:`_compiler_stamp`: path, resolved path,
+    device, inode, size, modification and change times), so that a fresh process
+    does not start ``cc --version`` (8 ms of wall time) to key its cached objects.
+    ``--version`` prints what the driver binary itself holds, so any change to what
+    it would print changes the stamp too: the key stays as strict as running it.
+    """
     path = shutil.which(cc)
     if path is None:
         return None
+    stamp = _compiler_stamp(path)
+    known = _read_identities()
+    if stamp is not None and isinstance(known.get(stamp), str):
+        return known[stamp]
     try:
         out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
     if out.returncode != 0 or not out.stdout:
         return None
-    return f"{path}: {out.stdout.splitlines()[0]}"
+    identity = f"{path}: {out.stdout.splitlines()[0]}"
+    if stamp is not None:
+        _write_identities({**known, stamp: identity})
+    return identity
+
+
+#: File in the cache directory that remembers :func:`compiler_identity` by compiler stamp.
+IDENTITIES_FILE = "compilers.json"
+
+
+def _compiler_stamp(path: str) -> str | None:
+    """What identifies the compiler file at ``path`` (None if it cannot be read)."""
+    try:
+        real = os.path.realpath(path)
+        st = os.stat(real)
+    except OSError:
+        return None
+    return (f"{path}\0{real}\0{st.st_dev}\0{st.st_ino}\0{st.st_size}\0{st.st_mtime_ns}"
+            f"\0{st.st_ctime_ns}")
+
+
+def _read_identities() -> dict:
+    """The remembered compiler identities (empty when absent or unreadable)."""
+    try:
+        data = json.loads((cache_dir() / IDENTITIES_FILE).read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _write_identities(data: dict) -> None:
+    """Write the identities atomically; a cache that cannot be written is left as it is."""
+    root = cache_dir()
+    tmp = root / f".{IDENTITIES_FILE}.{os.getpid()}.tmp"
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(json.dumps(data, indent=1))
+        os.replace(tmp, root / IDENTITIES_FILE)
+    except OSError:
+        tmp.unlink(missing_ok=True)
 
 
 def cache_key(oracle_serialized: str, cc_identity: str) -> str:
