@@ -21,9 +21,13 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 #: Heavy packages the solve path must not import.
 HEAVY = ("scipy", "matplotlib")
 
+#: Standard modules only a misspelt key (difflib) or a compilation (subprocess: the C
+#: compiler; its identity is remembered in the cache) needs: imported on those paths only.
+LAZY = ("difflib", "subprocess")
+
 _REPORT = """
 import json, sys
-heavy = sorted({m.split(".")[0] for m in sys.modules} & set(HEAVY))
+heavy = sorted({m.split(".")[0] for m in sys.modules} & set(HEAVY + LAZY))
 print("IMPORTED " + json.dumps(heavy))
 """
 
@@ -32,7 +36,7 @@ def _run(code: str) -> tuple[list[str], str]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(SRC), *filter(None, [os.environ.get("PYTHONPATH")])]),
         "OMP_NUM_THREADS": "1", "SSTOPT_COMPILE": "off"}
-    prog = f"HEAVY = {HEAVY!r}\n{code}\n{_REPORT}"
+    prog = f"HEAVY = {HEAVY!r}\nLAZY = {LAZY!r}\n{code}\n{_REPORT}"
     out = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True,
                          env=env, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -40,13 +44,13 @@ def _run(code: str) -> tuple[list[str], str]:
     return json.loads(line.removeprefix("IMPORTED ")), out.stdout
 
 
-def test_solve_modules_import_no_scipy_or_matplotlib():
+def test_solve_modules_import_no_scipy_matplotlib_difflib_or_subprocess():
     heavy, _ = _run("import sstopt.cli, sstopt.config.loader, sstopt.solvers.driver, "
                     "sstopt.solvers.indirect, sstopt.report.export, sstopt.solution")
     assert heavy == []
 
 
-def test_solve_json_runs_without_scipy_or_matplotlib():
+def test_solve_json_runs_without_scipy_matplotlib_difflib_or_subprocess():
     code = ("import contextlib, io\n"
             "from sstopt.cli import main\n"
             "buf = io.StringIO()\n"

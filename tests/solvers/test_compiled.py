@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import subprocess
 
 import numpy as np
 import pytest
@@ -133,7 +134,7 @@ def test_compiler_identity_is_remembered_by_the_compiler_files_stamp(cache, monk
             raise AssertionError("cc --version was run although its answer is remembered")
 
         with monkeypatch.context() as m:
-            m.setattr(compiled.subprocess, "run", no_run)
+            m.setattr(subprocess, "run", no_run)
             assert compiled.compiler_identity(str(cc)) == first
         _fake_compiler(cc, "2.0.1")                     # upgraded in place: a new stamp
         compiled.compiler_identity.cache_clear()

@@ -11,7 +11,6 @@ naming the key, the value and the allowed range.  Reading files and
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import json
 import math
 import typing
@@ -338,6 +337,8 @@ def _unknown_key(key: str, value: Any) -> ConfigError:
     if key in _TABLES:
         return ConfigError(f"{key} = {_fmt_value(value)} is a table of keys, not a value; "
                            f"allowed: {key}.<key> = value", key=key, value=value)
+    import difflib  # noqa: PLC0415  (a misspelt key only: not on a valid run's path)
+
     close = difflib.get_close_matches(key, list(CONFIG_KEYS) + list(_DERIVED_KEYS), n=1,
                                       cutoff=0.6)
     if not close:  # try on the last component only (e.g. "mach_0" or "initial.mach_0")

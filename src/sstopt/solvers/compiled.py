@@ -40,7 +40,6 @@ import hashlib
 import json
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -103,6 +102,8 @@ def compiler_identity(cc: str) -> str | None:
     known = _read_identities()
     if stamp is not None and isinstance(known.get(stamp), str):
         return known[stamp]
+    import subprocess  # noqa: PLC0415  (only to run the compiler: not on a solve's path)
+
     try:
         out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
@@ -192,6 +193,8 @@ def prepare(oracle: ca.Function, *, mode: str | None = None) -> dict:
     info["key"] = key
     so = object_path(key)
     if not so.exists() and mode == "sync":
+        import subprocess  # noqa: PLC0415  (only to run the compiler: not on a solve's path)
+
         t0 = time.perf_counter()
         try:
             _compile_one(serialized, so)
@@ -244,6 +247,8 @@ def cc_command(c_file: Path, out: Path) -> list[str]:
 
 def _compile_one(serialized: str, so: Path) -> None:
     """Generate the C of the NLP's functions, compile it, publish ``so`` atomically."""
+    import subprocess  # noqa: PLC0415  (only to run the compiler: not on a solve's path)
+
     so.parent.mkdir(parents=True, exist_ok=True)
     oracle = ca.Function.deserialize(serialized)
     gen = ca.nlpsol("nlp", "ipopt", oracle, {})
@@ -321,6 +326,8 @@ def enqueue(queue: Path, lock: Path, key: str, serialized: str, worker: str) -> 
 
 def _spawn_worker(module: str) -> None:
     """Start ``python -m module`` niced and detached (it outlives this process if need be)."""
+    import subprocess  # noqa: PLC0415  (only to start the compiler: not on a solve's path)
+
     cmd = [sys.executable, "-m", module]
     if shutil.which("nice"):
         cmd = ["nice", "-n", "10", *cmd]     # leave the cores to the solves

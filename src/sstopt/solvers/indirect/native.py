@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -108,6 +107,8 @@ def lookup(name: str, material: str, build, *, key: str | None = None,
     okey = object_key(key, name)
     so = _root() / f"{okey}.so"
     if not so.exists() and mode in ("async", "sync") and not so.with_suffix(".failed").exists():
+        import subprocess  # noqa: PLC0415  (only to run the compiler: not on a solve's path)
+
         try:
             if mode == "sync":
                 t0 = time.perf_counter()
@@ -141,6 +142,8 @@ def _write_source(key: str, fn: ca.Function, directory: Path) -> Path:
 
 def compile_sync(key: str, fn: ca.Function) -> Path:
     """Compile ``fn`` (object key ``key``) now; the object is published atomically."""
+    import subprocess  # noqa: PLC0415  (only to run the compiler: not on a solve's path)
+
     root = _root()
     root.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=root, prefix=".build-", ignore_cleanup_errors=True) as tmp:
