@@ -9,7 +9,14 @@ so that they share the machine's load):
 - import time by package, from ``python -X importtime -m sstopt solve --json``
   (sum of the modules' own times: sstopt, numpy, casadi, the rest);
 - the indirect polish alone, in a process whose direct solution is solved, off
-  and compiled (``sstopt.solvers.indirect.polish``).
+  and compiled (``sstopt.solvers.indirect.polish``);
+- the interpreter alone (``python -c pass``: start-up and ``site``).
+
+The children run with bytecode caching on, as an installed package has it:
+``PYTHONDONTWRITEBYTECODE`` is removed from their environment and the cache-filling
+runs write the ``.pyc`` files first (with it set and no ``.pyc`` beside the sources,
+every process compiles the package from source: 0.14 s of CPU per ``solve --json``,
+measured on the development machine).
 
 Run: ``python benchmarks/bench_process.py [--runs N] [--json FILE]``.
 """
@@ -71,6 +78,11 @@ def _imports(env: dict) -> dict:
     return {"wall": wall, "cpu": cpu}
 
 
+def _interpreter(env: dict) -> dict:
+    wall, cpu, _, _ = _child([sys.executable, "-c", "pass"], env)
+    return {"wall": wall, "cpu": cpu}
+
+
 def _polish(env: dict) -> dict:
     _, _, stdout, _ = _child([sys.executable, "-c", POLISH], env)
     return json.loads(stdout.strip().splitlines()[-1])
@@ -101,6 +113,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bench_process_") as cache:
         base = {**os.environ, "SSTOPT_CACHE_DIR": cache,
                 "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS", "1")}
+        base.pop("PYTHONDONTWRITEBYTECODE", None)     # as installed: .pyc files written
         off = {**base, "SSTOPT_COMPILE": "off"}
         cached = {**base, "SSTOPT_COMPILE": "cached"}
         _solve({**base, "SSTOPT_COMPILE": "sync"})            # fill the cache
@@ -111,6 +124,7 @@ def main() -> None:
             "imports of solve --json": (_imports, off),
             "indirect polish in-process, off": (_polish, off),
             "indirect polish in-process, compiled": (_polish, cached),
+            "interpreter alone (python -c pass)": (_interpreter, off),
         }
         for _ in range(runs):
             for name, (fn, env) in variants.items():
