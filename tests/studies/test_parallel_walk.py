@@ -89,3 +89,28 @@ def test_walk_from_a_coarse_start_lands_where_the_solution_guess_does(baseline_s
     assert coarse.success and fine.success
     assert coarse.solution.info["log"][0]["intervals"] == 8
     assert coarse.solution.objective == pytest.approx(fine.solution.objective, abs=1e-8)
+
+
+def test_walk_on_the_start_mesh_starts_from_its_nlp_optimum(baseline_solution):
+    """``start_intervals`` on a mesh the start was solved on: IPOPT starts from that NLP's
+    primal-dual optimum (fewer iterations) and lands where the trajectory alone leads."""
+    import dataclasses
+
+    from sstopt.config.loader import case_with
+    from sstopt.solvers import solve
+    from sstopt.studies.walk import on_mesh
+
+    # the same NLP needs the same structure: a heat-limited start for a heat-limited target
+    limited = case_with(baseline_solution.case, {"mission.heat_load_max_BTU_ft2": 3.0e5})
+    start = solve(limited, guess=baseline_solution)
+    n = start.info["meshes"][0]
+    guess = on_mesh(start, n)
+    assert guess.meshes == (n, n) and guess.nlp_points is start.info["nlp_points"]
+    target = case_with(limited, {"mission.heat_load_max_BTU_ft2": 2.9e5})
+    warm = solve(target, guess=guess)
+    plain = solve(target, guess=dataclasses.replace(guess, nlp_points=None))
+    assert warm.success and plain.success
+    first, first_plain = warm.info["log"][0], plain.info["log"][0]
+    assert first["start"] == "primal-dual" and first_plain["start"] == "cold"
+    assert first["intervals"] == n and first["iterations"] < first_plain["iterations"]
+    assert warm.summary()["W_ratio"] == pytest.approx(plain.summary()["W_ratio"], abs=1e-8)

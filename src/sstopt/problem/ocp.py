@@ -54,7 +54,10 @@ class InitialGuess:
     ``costates`` (n_x by n_t), when known, are the adjoints of the same
     problem in physical units (dJ/dx).  ``meshes``, when known, lists the
     collocation meshes (intervals) the guess was solved on, a hint for warm
-    starts.
+    starts.  ``nlp_points``, when known, holds the primal-dual optima of the
+    collocation NLPs the guess came from, by NLP cache key (what
+    ``Solution.info["nlp_points"]`` holds, :data:`sstopt.solvers.direct.NLP_POINTS`):
+    a direct warm start on one of those NLPs starts IPOPT from its point.
     """
 
     t: np.ndarray
@@ -62,6 +65,7 @@ class InitialGuess:
     u: np.ndarray
     costates: np.ndarray | None = None
     meshes: tuple[int, ...] | None = None
+    nlp_points: Mapping[Any, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     @property
     def tf(self) -> float:

@@ -210,8 +210,8 @@ class DirectCollocation:
         meshes = (guess.info.get("meshes") if isinstance(guess, Solution)
                   else getattr(guess, "meshes", None))
         n = meshes[-2] if meshes and len(meshes) > 1 else o.screen_intervals[0]
-        # the primal-dual optima of the guess's NLPs: a Solution's info, or an optional
-        # ``nlp_points`` attribute of an InitialGuess (a study that keeps them)
+        # the primal-dual optima of the guess's NLPs: a Solution's info, or an
+        # InitialGuess's ``nlp_points`` (a study that keeps them)
         points = (guess.info.get(NLP_POINTS) if isinstance(guess, Solution)
                   else getattr(guess, NLP_POINTS, None))
         cap = _cap(problem, o.coarse_tf_cap * max(problem.tf_guess, float(g.t[-1])))
