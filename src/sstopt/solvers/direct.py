@@ -25,17 +25,20 @@ import dataclasses
 import functools
 import math
 import time
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ..numeric import polyfit_rows
 from ..problem.ocp import InitialGuess, OptimalControlProblem, ProblemInfeasible
 from ..solution import PiecewisePolynomialControl, Solution, unsolved_solution
 from ..status import Status
 from .basins import guard_basin
 from .certificate import CertificateOptions
 from .collocation import NLPResult, RadauMesh, Transcription, transcribe
+from .interpolate import INTERPOLATE_MAX_ERROR, interpolate
 from .mesh import RefinementOptions
 from .options import DirectOptions
 from .refinement import arc_control, assess
@@ -222,14 +225,19 @@ class DirectCollocation:
         return self._refine(problem, [lv], cap, log, points or {})
 
     def _solve_level(self, problem, g, mesh, cap, log, label, points=None,
-                     tol=None) -> tuple[_Level, float | None]:
+                     tol=None, previous=None) -> tuple[_Level, float | None]:
         """Solve on one mesh; lift the final-time cap while the answer sits on it.
 
         ``points`` (a warm start's :data:`NLP_POINTS`) holds the primal-dual optima of
         the guess's NLPs: when this mesh's NLP is one of them, IPOPT starts from it
         (``start="primal-dual"``), and from ``g`` with IPOPT's default initialisation if
-        that fails.  (The "primal" initialisation, a small barrier and bound push from
-        ``g``, saves an iteration or two per level but let the 30-interval refinement of
+        that fails.  Otherwise ``previous``, a solved level ``(tr, res)`` of another mesh,
+        is interpolated onto this mesh's NLP, multipliers included
+        (:func:`~sstopt.solvers.interpolate.interpolate`), and IPOPT starts "primal-dual"
+        from there; unless it then converges fully (``Solve_Succeeded``), the level is
+        solved again from ``g`` as without it.  (The "primal" initialisation, a small
+        barrier and bound push from ``g``, saves an iteration or two per level but let the
+        30-interval refinement of
         tests/solvers/test_basins.py's design 1 jump from the tf = 182 s optimum to the
         worse one at 371 s: not used.)
         """
@@ -243,11 +251,17 @@ class DirectCollocation:
                             compile_mode=o.compile_mode)
             build = time.perf_counter() - t0
             point = points.get(tr.key) if points and tr.key is not None else None
+            start = "primal-dual"
+            if point is None and previous is not None:
+                p = interpolate(*previous, tr)
+                point, start = (p.w, p.lam_w, p.lam_g), "interpolated"
             if point is not None:
                 res = tr.solve(point[0], start="primal-dual", lam_w0=point[1], lam_g0=point[2],
                                tol=tol)
-                log.append(_entry(label, mesh, res, build, pr, "primal-dual", tol or o.nlp_tol))
+                log.append(_entry(label, mesh, res, build, pr, start, tol or o.nlp_tol))
                 build = 0.0
+                if start == "interpolated" and res.return_status != "Solve_Succeeded":
+                    point = None        # only a full convergence is kept (see the docstring)
             if point is None or not res.success:
                 g = g() if callable(g) else g
                 res = tr.solve(tr.pack(g), tol=tol)
@@ -260,7 +274,7 @@ class DirectCollocation:
                 return lv, cap
             # On the cap: not an optimum of the free-time problem.  Lift it.
             cap = min(2.0 * cap, problem.tf_upper)
-            g, points = _guess_from(tr, res), None
+            g, points, previous = _guess_from(tr, res), None, None
 
     def _refine(self, problem, levels: list[_Level], cap, log, points=None) -> Solution:
         """Refine the mesh where the error estimate asks, with knots on the switches.
@@ -303,7 +317,10 @@ class DirectCollocation:
                 # accurate already, but too coarse or unconfirmed: a second, finer mesh
                 mesh = a.tr.mesh.refined()
             g = functools.partial(_guess_from, a.tr, lv.res)    # needed without a point only
-            nxt, cap = self._solve_level(problem, g, mesh, cap, log, "refine", points)
+            # a level accurate enough starts the next one primal-dual (INTERPOLATE_MAX_ERROR)
+            previous = (a.tr, lv.res) if a.error.worst <= INTERPOLATE_MAX_ERROR else None
+            nxt, cap = self._solve_level(problem, g, mesh, cap, log, "refine", points,
+                                         previous=previous)
             if not nxt.res.success:
                 stop = (f"IPOPT stopped with {nxt.res.return_status} on the refined mesh of "
                         f"{mesh.intervals} intervals")
@@ -432,16 +449,36 @@ def _infeasible(problem: OptimalControlProblem, method: str, exc: ProblemInfeasi
     return sol
 
 
+#: The outcome of each problem's reachability proof (``check_reachable``), by the callable:
+#: None, or the :class:`ProblemInfeasible` it raised.
+_PROOFS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def _proof(problem: OptimalControlProblem, method: str) -> Solution | None:
-    """Run the problem's reachability proof (``check_reachable``), if it has one."""
+    """Run the problem's reachability proof (``check_reachable``), if it has one.
+
+    ``check_reachable`` is a function of the problem alone (its docstring in
+    :class:`~sstopt.problem.ocp.OptimalControlProblem`), so its outcome is kept with it: a
+    problem solved again (a warm start from each of several neighbours, a retry, a
+    benchmark) runs it once.  (1.7 ms on the baseline: a 12,200-point grid of thrust minus
+    drag and the Mach-number proof; a new problem, e.g. every case of a sweep, runs it.)
+    """
     check = problem.check_reachable
     if check is None:
         return None
     try:
-        check()
-    except ProblemInfeasible as exc:
-        return _infeasible(problem, method, exc)
-    return None
+        exc = _PROOFS[check]
+    except (KeyError, TypeError):      # TypeError: not weakly referenceable, not kept
+        try:
+            check()
+            exc = None
+        except ProblemInfeasible as e:
+            exc = e.with_traceback(None)     # keep the proof, not its frames
+        try:
+            _PROOFS[check] = exc
+        except TypeError:
+            pass
+    return None if exc is None else _infeasible(problem, method, exc)
 
 
 def _unique_nodes(tr: Transcription) -> np.ndarray:
@@ -455,19 +492,20 @@ def _control_polynomials(tr: Transcription, u: np.ndarray, tf: float):
     """Per-interval Lagrange polynomials through the Radau control values: ``u(t)``.
 
     Coefficients highest power first in ``t - t_k``; ``control.at_times`` evaluates it at many
-    times at once.  (``numpy.polyfit`` per interval: a batched Vandermonde solve is 1 ms
-    faster per solve but moves the coefficients by 1e-16, which moves the next mesh
-    level's start and the optimum by 1e-12, and a one-pass re-simulation across the
-    control's jumps, tests/test_solution.py, by 2e-5: kept bitwise as it was.)
+    times at once.  The coefficients are ``numpy.polyfit``'s bit for bit
+    (:func:`sstopt.numeric.polyfit_rows`, all fits in one call: 0.1 ms instead of 1.1 ms per
+    solution).  They must be: a batched Vandermonde solve that moved them by 1e-16 moved the
+    next mesh level's start and the optimum by 1e-12, and a one-pass re-simulation across the
+    control's jumps (tests/test_solution.py) by 2e-5.
     """
     d, K = tr.mesh.degree, tr.mesh.intervals
     tb = tr.mesh.breakpoints * tf
     tc = tr.tau_colloc.reshape(K, d) * tf
     uc = u.reshape(u.shape[0], K, d)
-    coefs = tuple(tuple(tuple(float(c) for c in np.polyfit(tc[k] - tb[k], uc[i, k], d - 1))
-                        for k in range(K)) for i in range(u.shape[0]))
+    fits = polyfit_rows((tc - tb[:-1, None])[None], uc, d - 1)     # (n_u, K, d)
+    coefs = tuple(tuple(map(tuple, fi)) for fi in fits.tolist())
     pr = tr.problem
-    return PiecewisePolynomialControl(tuple(float(v) for v in tb[:-1]), coefs,
+    return PiecewisePolynomialControl(tuple(tb[:-1].tolist()), coefs,
                                       tuple(map(float, pr.u_lower)),
                                       tuple(map(float, pr.u_upper)))
 
