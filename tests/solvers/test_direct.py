@@ -14,11 +14,10 @@ import pytest
 
 from sstopt.config.loader import case_with, load_case
 from sstopt.problem import ascent_problem
-from sstopt.problem.ocp import InitialGuess
 from sstopt.seed import seed_results
 from sstopt.solvers import DirectCollocation, DirectOptions, solve
 from sstopt.solvers.collocation import RadauMesh, transcribe
-from sstopt.solvers.direct import NLP_POINTS, _control_polynomials
+from sstopt.solvers.direct import NLP_MESHES, NLP_POINTS, _control_polynomials
 
 SEED = seed_results()["table2_final_values"]
 
@@ -105,13 +104,6 @@ def test_warm_start_from_a_neighbour_is_quick_and_equal(baseline_solution):
     assert warm.iterations < cold.iterations
 
 
-@dataclasses.dataclass(frozen=True)
-class _GuessWithPoints(InitialGuess):
-    """A study's guess that keeps the NLP points (as the sweep's compact guesses could)."""
-
-    nlp_points: dict | None = None
-
-
 def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_solution):
     """A solution carries the primal-dual optima of its mesh levels; a warm start on the same
     NLPs starts IPOPT from them and reaches the cold start's optimum (checks all on)."""
@@ -130,10 +122,33 @@ def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_soluti
     assert plain.success and plain.info["log"][0]["start"] == "cold"
     assert plain.summary()["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=1e-8)
     # ... unless it carries them (a study may keep them beside its compact guesses)
-    g = s.as_guess()
-    g = _GuessWithPoints(g.t, g.x, g.u, g.costates, g.meshes, s.info[NLP_POINTS])
+    g = dataclasses.replace(s.as_guess(), nlp_points=s.info[NLP_POINTS])
     kept = DirectCollocation().solve(ascent_problem(case), guess=g)
     assert kept.success and kept.info["log"][0]["start"] == "primal-dual"
+
+
+def test_warm_start_begins_on_the_guess_s_own_last_but_one_nlp(heat_limited_solution):
+    """The heat-limited optimum's mesh levels are refined (non-uniform) meshes: the warm
+    start begins on the very NLP of its last-but-one level (NLP_MESHES), from its optimum,
+    not on a uniform mesh of as many intervals from the trajectory; same W(tf)/W0 as from
+    the trajectory alone, and a chain of warm starts stays on the same meshes."""
+    s = heat_limited_solution
+    meshes = s.info[NLP_MESHES]
+    assert [m.intervals for m in meshes] == s.info["meshes"] and len(meshes) > 1
+    assert meshes[-2] != RadauMesh.uniform(meshes[-2].intervals, meshes[-2].degree)
+    case = case_with(s.case, {"vehicle.aero.CD0": 0.024 * 1.02})
+    warm = DirectCollocation().solve(ascent_problem(case), guess=s)
+    plain = DirectCollocation().solve(ascent_problem(case), guess=s.as_guess())
+    assert warm.success and plain.success, warm.message
+    first = warm.info["log"][0]
+    assert first["start"] == "primal-dual" and first["intervals"] == meshes[-2].intervals
+    assert warm.info[NLP_MESHES][0] == meshes[-2]
+    assert plain.info["log"][0]["start"] == "cold"
+    assert warm.iterations < plain.iterations
+    assert warm.summary()["W_ratio"] == pytest.approx(plain.summary()["W_ratio"], abs=1e-8)
+    again = DirectCollocation().solve(
+        ascent_problem(case_with(s.case, {"vehicle.aero.CD0": 0.024 * 1.04})), guess=warm)
+    assert again.success and again.info["meshes"] == warm.info["meshes"]
 
 
 def test_screening_tolerance_only_on_the_screens(baseline_solution):

@@ -60,6 +60,15 @@ PATH_RESIM_TOL = 1e-7
 #: solution whose mesh levels are the same NLPs starts IPOPT from them.
 NLP_POINTS = "nlp_points"
 
+#: ``Solution.info`` key of the meshes (:class:`~sstopt.solvers.collocation.RadauMesh`,
+#: free knots where the NLP started them) of the mesh levels of a direct solve.  A warm
+#: start begins on the last-but-one of them, the very NLP whose optimum
+#: :data:`NLP_POINTS` holds, rather than on a uniform mesh of as many intervals (a
+#: different NLP, started from the trajectory alone: a heat-limited baseline's warm start
+#: took 11 IPOPT iterations there instead of 5, and chains of warm starts climbed to finer
+#: meshes).
+NLP_MESHES = "nlp_meshes"
+
 __all__ = ["DirectCollocation", "DirectOptions", "IPOPT_INFEASIBLE", "linear_guess"]
 
 
@@ -71,6 +80,7 @@ class _Level:
     res: NLPResult
     assessment: Any = None
     key: Any = None            # cache key of the NLP solved (see NLP_POINTS)
+    mesh: RadauMesh | None = None   # the mesh of that NLP, knots where it started them
 
     @property
     def J(self) -> float:
@@ -217,9 +227,15 @@ class DirectCollocation:
         # InitialGuess's ``nlp_points`` (a study that keeps them)
         points = (guess.info.get(NLP_POINTS) if isinstance(guess, Solution)
                   else getattr(guess, NLP_POINTS, None))
+        mesh = RadauMesh.uniform(n, o.degree)
+        # on the guess's own last-but-one NLP when its optimum is known (NLP_MESHES)
+        nlp_meshes = guess.info.get(NLP_MESHES) if isinstance(guess, Solution) else None
+        if points and nlp_meshes and len(nlp_meshes) > 1:
+            start = nlp_meshes[-2]
+            if start is not None and start.degree == o.degree:
+                mesh = start
         cap = _cap(problem, o.coarse_tf_cap * max(problem.tf_guess, float(g.t[-1])))
-        lv, cap = self._solve_level(problem, g, RadauMesh.uniform(n, o.degree), cap, log, "warm",
-                                    points or {})
+        lv, cap = self._solve_level(problem, g, mesh, cap, log, "warm", points or {})
         if not lv.res.success:
             return self._failed(problem, lv)
         return self._refine(problem, [lv], cap, log, points or {})
@@ -267,7 +283,7 @@ class DirectCollocation:
                 res = tr.solve(tr.pack(g), tol=tol)
                 log.append(_entry(label, mesh, res, build, pr, "cold", tol or o.nlp_tol))
             key, tr = tr.key, tr.solved(res.w)
-            lv = _Level(tr, res, key=key)
+            lv = _Level(tr, res, key=key, mesh=mesh)
             if not res.success or cap is None or cap >= problem.tf_upper:
                 return lv, cap
             if tr.unpack(res.w)[0] < cap * (1.0 - 1e-6):
@@ -359,6 +375,7 @@ class DirectCollocation:
         sol.control = arc_control(sol.control, a)
         change = abs(levels[-1].J - levels[-2].J) if len(levels) > 1 else math.inf
         sol.info["meshes"] = [lv.tr.mesh.intervals for lv in levels]
+        sol.info[NLP_MESHES] = [lv.mesh for lv in levels]
         sol.info["switch_times"] = list(a.switches)
         sol.info["mesh_errors"] = a.error.errors.tolist()
         t0 = time.perf_counter()

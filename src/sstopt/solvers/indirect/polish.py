@@ -9,7 +9,7 @@ import numpy as np
 
 from ...problem.ocp import OptimalControlProblem
 from ...solution import Solution
-from ..direct import NLP_POINTS
+from ..direct import NLP_MESHES, NLP_POINTS
 from ..mayer import from_mayer, to_mayer
 from .options import IndirectOptions
 from .scope import unsupported
@@ -40,7 +40,7 @@ def _polish_not_applicable(problem: OptimalControlProblem, direct: Solution) -> 
 
 #: ``Solution.info`` entries of the direct answer that a polished answer keeps: what
 #: :meth:`sstopt.solvers.direct.DirectCollocation.solve` reads from a guess.
-WARM_START_KEYS = ("meshes", NLP_POINTS)
+WARM_START_KEYS = ("meshes", NLP_POINTS, NLP_MESHES)
 
 
 def polish(problem: OptimalControlProblem, direct: Solution,
