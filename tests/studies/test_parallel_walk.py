@@ -89,3 +89,36 @@ def test_walk_from_a_coarse_start_lands_where_the_solution_guess_does(baseline_s
     assert coarse.success and fine.success
     assert coarse.solution.info["log"][0]["intervals"] == 8
     assert coarse.solution.objective == pytest.approx(fine.solution.objective, abs=1e-8)
+
+
+def test_a_walk_on_the_start_mesh_starts_from_the_neighbours_nlp_point(baseline_solution):
+    """``on_mesh`` keeps the NLP optima: the first level starts primal-dual, same optimum.
+
+    Two of the trade's steps (sstopt.studies.trade): heat-load limits 5 % and 10 % below
+    the unconstrained optimum's heat load, the second from the first.
+    """
+    import dataclasses
+
+    from sstopt.config.loader import case_with
+    from sstopt.solvers import solve
+
+    n = baseline_solution.info["meshes"][0]            # the baseline's screening mesh
+    q = baseline_solution.summary()["heat_load_BTU_ft2"]
+
+    def limited(f):
+        return case_with(baseline_solution.case, {"mission.heat_load_max_BTU_ft2": f * q})
+
+    step = walk(baseline_solution, limited(0.95), start_intervals=n)
+    assert step.success, step.solution.message
+    target = limited(0.90)
+    warm = walk(step.solution, target, start_intervals=n)
+    assert warm.success, warm.solution.message
+    first = warm.solution.info["log"][0]
+    assert (first["intervals"], first["start"], first["status"]) == (
+        n, "primal-dual", "Solve_Succeeded")
+    trajectory = dataclasses.replace(step.solution.as_guess(), meshes=(n, n))
+    alone = solve(target, guess=trajectory)
+    assert alone.success and alone.info["log"][0]["start"] == "cold"
+    assert first["iterations"] < alone.info["log"][0]["iterations"]
+    W0 = target.vehicle.W0_lb
+    assert abs(warm.solution.x[3, -1] - alone.x[3, -1]) / W0 < 1e-9

@@ -12,6 +12,7 @@ from the frontier to the same point.  Every point keeps its solver status.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -19,6 +20,7 @@ from ..config.case import Case
 from ..config.loader import case_with
 from ..solution import Solution
 from ..solvers import solve
+from ..solvers.options import DirectOptions
 from .walk import walk
 
 #: Largest relative change of the heat-load limit between neighbouring points of the
@@ -49,6 +51,17 @@ SPLIT_FRACTION = 0.4
 #: the payload rises steeply there (from 0.5740 at the frontier to 0.5825 at 4.6 %
 #: above it, baseline), so the curve's foot gets closer points.
 NEAR_FRONTIER = (0.005, 0.01, 0.02)
+
+#: The frontier's cold start screens every start before refining the best
+#: (``DirectOptions.screen_all``).  Its coarse screens land on distinct local
+#: solutions (baseline: heat-load objectives 0.631, 0.416 and 0.490 on 8, 8 and 12
+#: intervals), and refining the first (the 12-interval one, tf 306 s against the
+#: optimum's 65 s) takes four refinements, 305 IPOPT iterations on 32 to 71
+#: intervals; refining the best screen takes two, 46 iterations on 18 and 25
+#: intervals.  Measured on the baseline (CPU, medians of 5, loaded 2-core machine):
+#: 2.17 s against 0.81 s, the same optimum (W(tf)/W0 within 8e-10, the heat-load
+#: objective 1.7e-9 lower).
+FRONTIER_SCREEN_ALL = True
 
 
 def frontier_case(case: Case) -> Case:
@@ -104,8 +117,14 @@ def trade_from_top(unconstrained: Solution) -> list[dict]:
 
 
 def frontier_solve(case: Case) -> Solution:
-    """The minimum-heat-load solve of ``case`` (cold; it needs no other solution)."""
-    return solve(frontier_case(case))
+    """The minimum-heat-load solve of ``case`` (cold; it needs no other solution).
+
+    The case's solver options, with every screening start tried first
+    (:data:`FRONTIER_SCREEN_ALL`).
+    """
+    low = frontier_case(case)
+    options = dataclasses.replace(DirectOptions.from_case(low), screen_all=FRONTIER_SCREEN_ALL)
+    return solve(low, options=options)
 
 
 def trade_from_frontier(unconstrained: Solution, low: Solution | None = None

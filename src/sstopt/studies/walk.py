@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 
 from ..config.case import Case
 from ..config.loader import case_to_dict, case_with
-from ..problem.ocp import InitialGuess
 from ..solution import Solution
 from ..solvers import solve
 from ..solvers.stepping import StepControl, Trial, walk_path
@@ -46,14 +45,18 @@ def _numeric_differences(a: Case, b: Case) -> dict[str, tuple[float, float]]:
     return out
 
 
-def on_mesh(sol: Solution, intervals: int) -> InitialGuess:
-    """``sol``'s trajectory as a warm start that begins on ``intervals`` uniform intervals.
+def on_mesh(sol: Solution, intervals: int) -> Solution:
+    """``sol`` as a warm start that begins on ``intervals`` uniform intervals.
 
     A :class:`Solution` guess makes the direct solver start on the
-    last-but-one mesh of its solve; this guess carries the mesh hint
-    ``(intervals, intervals)`` instead (:attr:`InitialGuess.meshes`).
+    last-but-one mesh of its solve; this copy carries the mesh hint
+    ``(intervals, intervals)`` instead (``info["meshes"]``), and keeps the
+    primal-dual optima of ``sol``'s NLPs (``info["nlp_points"]``), so that the
+    first level starts IPOPT from ``sol``'s own optimum on that mesh when ``sol``
+    was solved on it (the trade's walks: 10 IPOPT iterations from the trajectory,
+    1 to 4 from the point).
     """
-    return dataclasses.replace(sol.as_guess(), meshes=(intervals, intervals))
+    return dataclasses.replace(sol, info={**sol.info, "meshes": [intervals, intervals]})
 
 
 def walk(start: Solution, target: Case, *, min_step: float = 1.0 / 16.0,
