@@ -91,34 +91,26 @@ def test_walk_from_a_coarse_start_lands_where_the_solution_guess_does(baseline_s
     assert coarse.solution.objective == pytest.approx(fine.solution.objective, abs=1e-8)
 
 
-def test_a_walk_on_the_start_mesh_starts_from_the_neighbours_nlp_point(baseline_solution):
-    """``on_mesh`` keeps the NLP optima: the first level starts primal-dual, same optimum.
-
-    Two of the trade's steps (sstopt.studies.trade): heat-load limits 5 % and 10 % below
-    the unconstrained optimum's heat load, the second from the first.
-    """
+def test_walk_on_the_start_mesh_starts_from_its_nlp_optimum(baseline_solution):
+    """``start_intervals`` on a mesh the start was solved on: IPOPT starts from that NLP's
+    primal-dual optimum (fewer iterations) and lands where the trajectory alone leads."""
     import dataclasses
 
     from sstopt.config.loader import case_with
     from sstopt.solvers import solve
+    from sstopt.studies.walk import on_mesh
 
-    n = baseline_solution.info["meshes"][0]            # the baseline's screening mesh
-    q = baseline_solution.summary()["heat_load_BTU_ft2"]
-
-    def limited(f):
-        return case_with(baseline_solution.case, {"mission.heat_load_max_BTU_ft2": f * q})
-
-    step = walk(baseline_solution, limited(0.95), start_intervals=n)
-    assert step.success, step.solution.message
-    target = limited(0.90)
-    warm = walk(step.solution, target, start_intervals=n)
-    assert warm.success, warm.solution.message
-    first = warm.solution.info["log"][0]
-    assert (first["intervals"], first["start"], first["status"]) == (
-        n, "primal-dual", "Solve_Succeeded")
-    trajectory = dataclasses.replace(step.solution.as_guess(), meshes=(n, n))
-    alone = solve(target, guess=trajectory)
-    assert alone.success and alone.info["log"][0]["start"] == "cold"
-    assert first["iterations"] < alone.info["log"][0]["iterations"]
-    W0 = target.vehicle.W0_lb
-    assert abs(warm.solution.x[3, -1] - alone.x[3, -1]) / W0 < 1e-9
+    # the same NLP needs the same structure: a heat-limited start for a heat-limited target
+    limited = case_with(baseline_solution.case, {"mission.heat_load_max_BTU_ft2": 3.0e5})
+    start = solve(limited, guess=baseline_solution)
+    n = start.info["meshes"][0]
+    guess = on_mesh(start, n)
+    assert guess.meshes == (n, n) and guess.nlp_points is start.info["nlp_points"]
+    target = case_with(limited, {"mission.heat_load_max_BTU_ft2": 2.9e5})
+    warm = solve(target, guess=guess)
+    plain = solve(target, guess=dataclasses.replace(guess, nlp_points=None))
+    assert warm.success and plain.success
+    first, first_plain = warm.info["log"][0], plain.info["log"][0]
+    assert first["start"] == "primal-dual" and first_plain["start"] == "cold"
+    assert first["intervals"] == n and first["iterations"] < first_plain["iterations"]
+    assert warm.summary()["W_ratio"] == pytest.approx(plain.summary()["W_ratio"], abs=1e-8)

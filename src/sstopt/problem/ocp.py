@@ -54,7 +54,10 @@ class InitialGuess:
     ``costates`` (n_x by n_t), when known, are the adjoints of the same
     problem in physical units (dJ/dx).  ``meshes``, when known, lists the
     collocation meshes (intervals) the guess was solved on, a hint for warm
-    starts.
+    starts.  ``nlp_points``, when known, holds the primal-dual optima of the
+    collocation NLPs the guess came from, by NLP cache key (what
+    ``Solution.info["nlp_points"]`` holds, :data:`sstopt.solvers.direct.NLP_POINTS`):
+    a direct warm start on one of those NLPs starts IPOPT from its point.
     """
 
     t: np.ndarray
@@ -62,6 +65,7 @@ class InitialGuess:
     u: np.ndarray
     costates: np.ndarray | None = None
     meshes: tuple[int, ...] | None = None
+    nlp_points: Mapping[Any, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     @property
     def tf(self) -> float:
@@ -200,7 +204,9 @@ class OptimalControlProblem:
     check_reachable : callable or None
         ``check_reachable()`` raises :class:`ProblemInfeasible` with a proof
         when no trajectory can exist; cheap (milliseconds), so solvers run it
-        before a warm start too.  None: no proof is attempted.
+        before a warm start too.  A function of the problem alone (the same
+        outcome on every call): the direct solver keeps its outcome with the
+        callable.  None: no proof is attempted.
     basin_states : tuple of str
         States whose final values tell distinct local optima apart (with
         ``tf``): a warm start whose answer moves them far from the start's is
