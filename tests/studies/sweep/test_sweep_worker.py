@@ -101,3 +101,25 @@ def test_planner_keeps_the_points_of_the_most_recent_neighbours(monkeypatch):
     assert nb[0] == pl.neighbours[int(pl.best_nb[i])][0]
     assert pl.points_of(i) == pl.points.get(int(pl.best_nb[i]))
     assert pl.points_of(0) is None and pl.points_of(1) == {"key": 1}
+
+
+def test_tune_allocator_only_in_a_dask_worker_and_once(monkeypatch):
+    """The malloc thresholds are set where Dask's nanny set MALLOC_TRIM_THRESHOLD_, once."""
+    import ctypes
+
+    calls = []
+
+    class FakeLibc:
+        def mallopt(self, param, value):
+            calls.append((param, value))
+            return 1
+
+    monkeypatch.setattr(ctypes, "CDLL", lambda name: FakeLibc())
+    monkeypatch.setattr(runner, "_ALLOCATOR_TUNED", False)
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    assert runner.tune_allocator() is False and calls == []
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "65536")
+    assert runner.tune_allocator() is True
+    assert sorted(calls) == sorted((runner._MALLOPT[k], v)
+                                   for k, v in runner.MALLOC_THRESHOLDS.items())
+    assert runner.tune_allocator() is False and len(calls) == 2      # once per process
