@@ -10,6 +10,7 @@ time; before this entry, the same signal printed a KeyboardInterrupt traceback.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import subprocess
@@ -64,3 +65,26 @@ def test_the_console_script_and_python_m_use_the_entry():
     assert scripts["sstopt"] == "sstopt._entry:main"
     main_py = (ROOT / "src" / "sstopt" / "__main__.py").read_text()
     assert "from ._entry import main" in main_py
+
+
+EXITING = r"""
+import atexit, gc, sys
+sys.argv = ["sstopt", "--version"]
+from sstopt._entry import main
+atexit.register(lambda: print("FROZEN", gc.get_freeze_count() > 0))
+sys.exit(main())
+"""
+
+
+def test_the_program_freezes_the_collector_before_it_exits_a_caller_keeps_it():
+    """Without argv (the program) the shutdown skips the cycle search; with argv nothing changes."""
+    from sstopt._entry import main
+
+    before = gc.get_freeze_count()
+    assert main(["--version"]) == 0
+    assert gc.get_freeze_count() == before
+    proc = subprocess.run([sys.executable, "-c", EXITING], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "0.1.0" in proc.stdout                   # the output is complete
+    assert proc.stdout.strip().endswith("FROZEN True")

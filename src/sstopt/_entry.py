@@ -12,6 +12,7 @@ are imported.
 
 from __future__ import annotations
 
+import gc
 from typing import TYPE_CHECKING
 
 from . import interrupt
@@ -27,6 +28,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     The signal handlers are installed before the command line is imported and
     restored on return, so that a caller in Python keeps its own handling.
+
+    Without ``argv`` (the console script and ``python -m sstopt``: the program, which
+    exits on return) the garbage collector's objects are frozen at the end
+    (:func:`gc.freeze`), so that the interpreter's shutdown does not search them for
+    cycles and tear down the CasADi and IPOPT objects one by one: 70 ms of a
+    ``solve --json`` (measured: 100 ms of teardown wall time against 30 ms, loaded
+    development machine).  Every output is written, closed and renamed before; the
+    standard streams are flushed and the exit handlers run as usual.  A caller in
+    Python passes ``argv`` and keeps its collector as it was.
     """
     restore = interrupt.install()
     try:
@@ -37,3 +47,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         return interrupt.stopped(exc)
     finally:
         restore()
+        if argv is None:
+            gc.freeze()
