@@ -113,7 +113,10 @@ def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_soluti
     warm = DirectCollocation().solve(ascent_problem(case), guess=s)
     cold = DirectCollocation().solve(ascent_problem(case))
     assert warm.success and cold.success, warm.message
-    assert [e["start"] for e in warm.info["log"]] == ["primal-dual"] * len(warm.info["log"])
+    # the first level from the neighbour's optimum, the refinement from this solve's own
+    # first level interpolated (DirectCollocation._starts)
+    assert [e["start"] for e in warm.info["log"]] == (
+        ["primal-dual"] + ["interpolated"] * (len(warm.info["log"]) - 1))
     assert warm.summary()["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=1e-8)
     assert warm.checks["minimum_principle"]["passed"] and warm.checks["mesh_converged"]
     assert "basin" in warm.checks
@@ -149,6 +152,31 @@ def test_warm_start_begins_on_the_guess_s_own_last_but_one_nlp(heat_limited_solu
     again = DirectCollocation().solve(
         ascent_problem(case_with(s.case, {"vehicle.aero.CD0": 0.024 * 1.04})), guess=warm)
     assert again.success and again.info["meshes"] == warm.info["meshes"]
+
+
+def test_a_refinement_level_tries_the_interpolated_point_then_the_neighbours(baseline_solution,
+                                                                            monkeypatch):
+    """The order of the primal-dual starts of a refinement level: this solve's previous level
+    interpolated, then the guess's optimum of the same NLP; when the interpolated start does
+    not converge fully, the neighbour's optimum still starts IPOPT (not the trajectory)."""
+    import sstopt.solvers.direct as direct_module
+
+    s = baseline_solution
+    case = case_with(s.case, {"vehicle.aero.CD0": 0.024 * 1.05})
+
+    def useless(src, res, dst):          # an interpolation IPOPT cannot finish from
+        from sstopt.solvers.interpolate import interpolate
+
+        p = interpolate(src, res, dst)
+        return dataclasses.replace(p, w=p.w * 0.0 + 1e3)
+
+    monkeypatch.setattr(direct_module, "interpolate", useless)
+    warm = DirectCollocation().solve(ascent_problem(case), guess=s)
+    starts = [e["start"] for e in warm.info["log"]]
+    assert starts[0] == "primal-dual" and "interpolated" in starts
+    after = starts[starts.index("interpolated") + 1]
+    assert after == "primal-dual"
+    assert warm.success, warm.message
 
 
 def test_screening_tolerance_only_on_the_screens(baseline_solution):

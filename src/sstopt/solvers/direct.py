@@ -244,14 +244,14 @@ class DirectCollocation:
                      tol=None, previous=None) -> tuple[_Level, float | None]:
         """Solve on one mesh; lift the final-time cap while the answer sits on it.
 
-        ``points`` (a warm start's :data:`NLP_POINTS`) holds the primal-dual optima of
-        the guess's NLPs: when this mesh's NLP is one of them, IPOPT starts from it
-        (``start="primal-dual"``), and from ``g`` with IPOPT's default initialisation if
-        that fails.  Otherwise ``previous``, a solved level ``(tr, res)`` of another mesh,
-        is interpolated onto this mesh's NLP, multipliers included
-        (:func:`~sstopt.solvers.interpolate.interpolate`), and IPOPT starts "primal-dual"
-        from there; unless it then converges fully (``Solve_Succeeded``), the level is
-        solved again from ``g`` as without it.  (The "primal" initialisation, a small
+        IPOPT starts "primal-dual" from the points of :meth:`_starts`, in turn: with
+        ``previous``, a solved level ``(tr, res)`` of another mesh, that level's optimum
+        interpolated onto this mesh's NLP, multipliers included
+        (:func:`~sstopt.solvers.interpolate.interpolate`; kept only when IPOPT then
+        converges fully, ``Solve_Succeeded``); then, when this mesh's NLP is one of
+        ``points`` (a warm start's :data:`NLP_POINTS`, the primal-dual optima of the
+        guess's NLPs), from that optimum.  When none of them succeeds, from ``g`` with
+        IPOPT's default initialisation.  (The "primal" initialisation, a small
         barrier and bound push from ``g``, saves an iteration or two per level but let the
         30-interval refinement of
         tests/solvers/test_basins.py's design 1 jump from the tf = 182 s optimum to the
@@ -266,19 +266,18 @@ class DirectCollocation:
             tr = transcribe(pr, mesh, tol=o.nlp_tol, max_iter=o.max_iter, graph=o.graph,
                             compile_mode=o.compile_mode)
             build = time.perf_counter() - t0
-            point = points.get(tr.key) if points and tr.key is not None else None
-            start = "primal-dual"
-            if point is None and previous is not None:
-                p = interpolate(*previous, tr)
-                point, start = (p.w, p.lam_w, p.lam_g), "interpolated"
-            if point is not None:
+            res = None
+            for start, point in self._starts(tr, points, previous):
                 res = tr.solve(point[0], start="primal-dual", lam_w0=point[1], lam_g0=point[2],
                                tol=tol)
                 log.append(_entry(label, mesh, res, build, pr, start, tol or o.nlp_tol))
                 build = 0.0
-                if start == "interpolated" and res.return_status != "Solve_Succeeded":
-                    point = None        # only a full convergence is kept (see the docstring)
-            if point is None or not res.success:
+                # only a full convergence from an interpolated point is kept (docstring)
+                if res.success and (start != "interpolated"
+                                    or res.return_status == "Solve_Succeeded"):
+                    break
+                res = None
+            if res is None:
                 g = g() if callable(g) else g
                 res = tr.solve(tr.pack(g), tol=tol)
                 log.append(_entry(label, mesh, res, build, pr, "cold", tol or o.nlp_tol))
@@ -291,6 +290,26 @@ class DirectCollocation:
             # On the cap: not an optimum of the free-time problem.  Lift it.
             cap = min(2.0 * cap, problem.tf_upper)
             g, points, previous = _guess_from(tr, res), None, None
+
+    @staticmethod
+    def _starts(tr, points, previous):
+        """The primal-dual points to start ``tr``'s NLP from, in the order they are tried.
+
+        A refinement level (``previous`` given) starts from the previous level's optimum
+        interpolated onto it, then from the guess's optimum of the same NLP
+        (:data:`NLP_POINTS`); a first level from the latter only.  The interpolated
+        point comes first because it is of this very problem: measured on the 100-case
+        C_D0 x C_3 sweep of benchmarks/bench_sweep.py (worker-kept neighbours, one step
+        of the grid away), the 20-interval levels took 4 IPOPT iterations from it in
+        every case, against 4 to 6 from the neighbour's optimum with four cases at 23 to
+        60 (954 iterations in all against 772); W(tf)/W0 within 1e-10.
+        """
+        if previous is not None:
+            p = interpolate(*previous, tr)
+            yield "interpolated", (p.w, p.lam_w, p.lam_g)
+        point = points.get(tr.key) if points and tr.key is not None else None
+        if point is not None:
+            yield "primal-dual", point
 
     def _refine(self, problem, levels: list[_Level], cap, log, points=None) -> Solution:
         """Refine the mesh where the error estimate asks, with knots on the switches.
