@@ -320,13 +320,15 @@ def test_polished_answer_keeps_the_direct_warm_start_data(baseline_solution, aut
     from sstopt.config.loader import case_with
     from sstopt.problem.ascent import ascent_problem
     from sstopt.solvers import DirectCollocation
-    from sstopt.solvers.direct import NLP_POINTS
+    from sstopt.solvers.direct import NLP_MESHES, NLP_POINTS
 
     assert auto_baseline.info[NLP_POINTS] is baseline_solution.info[NLP_POINTS]
+    assert auto_baseline.info[NLP_MESHES] is baseline_solution.info[NLP_MESHES]
     assert auto_baseline.info["meshes"] == baseline_solution.info["meshes"]
     pr = ascent_problem(case_with(baseline_solution.case, {"vehicle.aero.CD0": 0.0252}))
     warm = DirectCollocation().solve(pr, guess=auto_baseline)
     ref = DirectCollocation().solve(pr, guess=baseline_solution)
     assert warm.success and ref.success, warm.message
-    assert [e["start"] for e in warm.info["log"]] == ["primal-dual"] * len(warm.info["log"])
+    assert [e["start"] for e in warm.info["log"]] == [e["start"] for e in ref.info["log"]]
+    assert warm.info["log"][0]["start"] == "primal-dual"
     assert warm.summary()["W_ratio"] == pytest.approx(ref.summary()["W_ratio"], abs=1e-9)
