@@ -4,7 +4,11 @@ Mesh table
     For each uniform mesh (degree 5) the baseline NLP is built (``build``:
     CasADi graph, derivatives and IPOPT set-up; the in-process cache is
     cleared before every run) and solved from the converged baseline solution
-    interpolated onto it (``solve``, IPOPT iterations, time per iteration).
+    interpolated onto it (``solve``, IPOPT iterations, time per iteration),
+    from its trajectory alone (IPOPT's default start: the iteration count
+    varies from mesh to mesh) and from its primal-dual optimum interpolated
+    onto the mesh, multipliers included (``pd``, as the direct solver's
+    refinement levels start; one to three iterations on 16 or more intervals).
     With ``--compiled`` the same NLP is also compiled (``cc -O1``, once, into
     a temporary cache) and solved with the compiled functions.
 Case table
@@ -37,15 +41,23 @@ def _timed(fn):
 
 def mesh_table(base, runs: int, meshes, compiled: bool) -> list[dict]:
     """Build and solve the baseline NLP on each mesh; medians over ``runs``."""
-    from sstopt.solvers import clear_cache
-    from sstopt.solvers.collocation import RadauMesh, transcribe
+    import numpy as np
+
+    from sstopt.solvers import DirectOptions, clear_cache
+    from sstopt.solvers.collocation import NLPResult, RadauMesh, transcribe
+    from sstopt.solvers.interpolate import interpolate
 
     pr = base.problem
     guess = base.as_guess()
+    o = DirectOptions()
+    src = transcribe(pr, base.info["nlp_meshes"][-1], tol=o.nlp_tol, max_iter=o.max_iter)
+    w, lam_w, lam_g = base.info["nlp_points"][src.key]     # the answer's own NLP optimum
+    optimum = NLPResult(True, "Solve_Succeeded", 0, base.objective, w, lam_w, lam_g,
+                        np.zeros(0), 0.0)
     rows = []
     for K in meshes:
         mesh = RadauMesh.uniform(K, 5)
-        builds, solves, cpus, its = [], [], [], []
+        builds, solves, cpus, its, pd_cpus, pd_its = [], [], [], [], [], []
         for _ in range(runs):
             clear_cache()
             wb, _cb, tr = _timed(lambda mesh=mesh: transcribe(pr, mesh, compile_mode="off"))
@@ -55,10 +67,18 @@ def mesh_table(base, runs: int, meshes, compiled: bool) -> list[dict]:
             solves.append(ws)
             cpus.append(cs)
             its.append(res.iterations)
+            p = interpolate(src, optimum, tr)
+            _w, cp, rp = _timed(lambda tr=tr, p=p: tr.solve(p.w, start="primal-dual",
+                                                           lam_w0=p.lam_w, lam_g0=p.lam_g))
+            pd_cpus.append(cp)
+            pd_its.append(rp.iterations)
         row = {"intervals": K, "n_w": tr.n_w, "n_g": tr.n_g, "status": res.return_status,
                "W_ratio": -res.objective, "build_s": statistics.median(builds),
                "solve_s": statistics.median(solves), "solve_cpu_s": statistics.median(cpus),
-               "iterations": int(statistics.median(its))}
+               "iterations": int(statistics.median(its)),
+               "pd_status": rp.return_status, "pd_W_ratio": -rp.objective,
+               "pd_solve_cpu_s": statistics.median(pd_cpus),
+               "pd_iterations": int(statistics.median(pd_its))}
         row["per_iteration_ms"] = 1e3 * row["solve_cpu_s"] / max(row["iterations"], 1)
         if compiled:
             clear_cache()
@@ -80,7 +100,7 @@ def mesh_table(base, runs: int, meshes, compiled: bool) -> list[dict]:
 def _print_mesh_row(r: dict, compiled: bool) -> None:
     line = (f"{r['intervals']:9d} {r['n_w']:7d} {r['build_s']:8.3f} {r['solve_s']:8.3f} "
             f"{r['solve_cpu_s']:8.3f} {r['iterations']:5d} {r['per_iteration_ms']:8.2f} "
-            f"{r['W_ratio']:.10f}")
+            f"{r['W_ratio']:.10f} {r['pd_solve_cpu_s']:8.3f} {r['pd_iterations']:5d}")
     if compiled:
         line += f" {r.get('compile_s', 0):9.2f} {r.get('compiled_solve_cpu_s', 0):9.3f}"
     print(line, flush=True)
@@ -140,7 +160,7 @@ def main() -> None:
         base = solve(load_case("baseline"))
         print(f"mesh scaling (baseline NLP from the converged solution, medians of {runs})")
         head = (f"{'intervals':>9s} {'n_w':>7s} {'build s':>8s} {'solve s':>8s} {'cpu s':>8s} "
-                f"{'iter':>5s} {'ms/iter':>8s} {'W(tf)/W0':>12s}")
+                f"{'iter':>5s} {'ms/iter':>8s} {'W(tf)/W0':>12s} {'pd cpu s':>8s} {'pd it':>5s}")
         if args.compiled:
             head += f" {'compile s':>9s} {'cc cpu s':>9s}"
         print(head)
