@@ -47,6 +47,12 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # KB on Linux
 
 
+def _process_cpu_s() -> float:
+    """CPU seconds (user + system) of this process, all threads."""
+    t = os.times()
+    return t.user + t.system
+
+
 def one_run(spec, db: Path, workers: int, warm: bool) -> dict:
     """Run the sweep once on a fresh local cluster; returns the figures."""
     import logging
@@ -61,7 +67,11 @@ def one_run(spec, db: Path, workers: int, warm: bool) -> dict:
                       dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         t_up = time.perf_counter() - t0
+        cpu0 = client.run(_process_cpu_s)
+        drv0 = _process_cpu_s()
         run = run_sweep(spec, db, client=client, progress=False, warm=warm)
+        drv = _process_cpu_s() - drv0
+        cpu = client.run(_process_cpu_s)
         peak = client.run(_peak_rss_mb)
         mem = {w: info.get("metrics", {}).get("memory", 0) / 1e6
                for w, info in client.scheduler_info()["workers"].items()}
@@ -77,6 +87,11 @@ def one_run(spec, db: Path, workers: int, warm: bool) -> dict:
         "median_case_s": float(df["solve_s"].median()),
         "median_case_cpu_s": float(df["cpu_s"].median()),
         "cpu_bound_cases_per_s": workers / float(df["cpu_s"].mean()),
+        # whole processes during the run: the workers' CPU beyond their cases' own is Dask's
+        # (task round trips, (de)serialisation, heartbeats); the driver's holds the scheduler
+        "worker_process_cpu_s": sum(cpu[w] - cpu0.get(w, 0.0) for w in cpu),
+        "cases_cpu_s": float(df["cpu_s"].sum()),
+        "driver_cpu_s": drv,
         "max_case_s": float(df["solve_s"].max()),
         "worker_peak_rss_mb": sorted(peak.values()),
         "worker_rss_now_mb": sorted(mem.values()),
@@ -109,7 +124,9 @@ def main() -> None:
                   f"{r['cases_per_s_solve']:.2f} cases/s (incl. cluster start "
                   f"{r['cases_per_s_wall']:.2f}); median case {r['median_case_s']:.3f} s "
                   f"({r['median_case_cpu_s']:.3f} s CPU: {r['cpu_bound_cases_per_s']:.2f} "
-                  f"cases/s if each worker had a core); load {r['load_average_before_after']}; "
+                  f"cases/s if each worker had a core); CPU s: driver {r['driver_cpu_s']:.2f}, "
+                  f"workers {r['worker_process_cpu_s']:.2f} (cases {r['cases_cpu_s']:.2f}); "
+                  f"load {r['load_average_before_after']}; "
                   f"worker peak RSS {', '.join(f'{m:.0f}' for m in r['worker_peak_rss_mb'])} MB",
                   file=sys.stderr, flush=True)
         cold = None
@@ -128,6 +145,8 @@ def main() -> None:
         "median_case_s": med("median_case_s"),
         "median_case_cpu_s": med("median_case_cpu_s"),
         "cpu_bound_cases_per_s_median": med("cpu_bound_cases_per_s"),
+        "driver_cpu_s_median": med("driver_cpu_s"),
+        "worker_process_cpu_s_median": med("worker_process_cpu_s"),
         "worker_peak_rss_mb_max": max(max(r["worker_peak_rss_mb"]) for r in runs),
         "target_cases_per_s": 25.0,      # issue 13, idle 2-core machine
         "runs": runs,

@@ -667,7 +667,7 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
             batch = ac.next_batch(block=False)
             if not batch:
                 watch.check()
-                time.sleep(0.05)
+                _wait_for_result(ac, 0.05)
             yield from batch
 
     try:
@@ -715,6 +715,22 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
     run.counts = store.counts(sid)
     run.wall_s = t_end - t_start
     return run
+
+
+def _wait_for_result(ac: Any, timeout: float) -> None:
+    """Wait until ``ac`` (a ``distributed.as_completed``) has a result, at most ``timeout`` s.
+
+    Woken by the result itself (``as_completed`` notifies its ``thread_condition`` after
+    queueing one), so the next tasks go out at once rather than at the next poll (25 ms
+    later on average with a plain 50 ms sleep).
+    """
+    cond = getattr(ac, "thread_condition", None)
+    if cond is None:
+        time.sleep(timeout)
+        return
+    with cond:
+        if not ac.has_ready():
+            cond.wait(timeout=timeout)
 
 
 def _origin(spec: SweepSpec) -> np.ndarray:
