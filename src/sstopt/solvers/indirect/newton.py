@@ -8,7 +8,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["NewtonResult", "damped_newton"]
+__all__ = ["BROYDEN_REDUCTION", "NewtonResult", "damped_newton"]
+
+#: A full Newton step that brings the residual norm below this fraction of its value is
+#: followed by Broyden's update of the Jacobian instead of a new one (a Jacobian costs
+#: about ten integrations).  0.2 (was 0.1): the baseline's polish from the direct
+#: costates reduces the residual 8.5-fold in its second step and then paid a second
+#: Jacobian (11 ms of its 70 ms); at 0.2 it takes the same three steps with one, and
+#: so do the Table 2 cases and the basin designs (one to three Jacobians, W(tf)/W0
+#: within 2e-12 of the polish at 0.1).
+BROYDEN_REDUCTION = 0.2
 
 
 @dataclass
@@ -88,9 +97,9 @@ def damped_newton(fun_rj: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
     step is tried first; while the residual norm does not decrease
     sufficiently (or the integration fails: non-finite residuals) ``sigma``
     is halved, down to ``sigma_min``.  With ``broyden`` the Jacobian is
-    updated by Broyden's rank-one formula after a full step that reduced the
-    residual at least tenfold, and evaluated afresh otherwise (a full
-    Jacobian costs about ten integrations).
+    updated by Broyden's rank-one formula after a full step that brought the
+    residual norm below :data:`BROYDEN_REDUCTION` times its value, and evaluated
+    afresh otherwise (a full Jacobian costs about ten integrations).
 
     Parameters
     ----------
@@ -157,7 +166,7 @@ def damped_newton(fun_rj: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
         step = zt - z
         log.append({"iteration": it, "residual_norm": nt, "sigma": sigma,
                     "step_norm": float(np.max(np.abs(step)))})
-        if broyden and sigma == 1.0 and nt < 0.1 * norm:
+        if broyden and sigma == 1.0 and nt < BROYDEN_REDUCTION * norm:
             # Broyden's rank-one update of J from the step just taken.
             J = J + np.outer(rt - r - J @ step, step) / float(step @ step)
             exact = False
