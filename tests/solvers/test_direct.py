@@ -113,7 +113,10 @@ def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_soluti
     warm = DirectCollocation().solve(ascent_problem(case), guess=s)
     cold = DirectCollocation().solve(ascent_problem(case))
     assert warm.success and cold.success, warm.message
-    assert [e["start"] for e in warm.info["log"]] == ["primal-dual"] * len(warm.info["log"])
+    # the first level from the neighbour's optimum, the refinements from the level before
+    # (interpolated, DirectCollocation._starts): IPOPT's default start nowhere
+    starts = [e["start"] for e in warm.info["log"]]
+    assert starts[0] == "primal-dual" and set(starts[1:]) <= {"interpolated", "primal-dual"}
     assert warm.summary()["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=1e-8)
     assert warm.checks["minimum_principle"]["passed"] and warm.checks["mesh_converged"]
     assert "basin" in warm.checks

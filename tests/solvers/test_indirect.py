@@ -328,5 +328,6 @@ def test_polished_answer_keeps_the_direct_warm_start_data(baseline_solution, aut
     warm = DirectCollocation().solve(pr, guess=auto_baseline)
     ref = DirectCollocation().solve(pr, guess=baseline_solution)
     assert warm.success and ref.success, warm.message
-    assert [e["start"] for e in warm.info["log"]] == ["primal-dual"] * len(warm.info["log"])
+    starts = [e["start"] for e in warm.info["log"]]
+    assert starts[0] == "primal-dual" and starts == [e["start"] for e in ref.info["log"]]
     assert warm.summary()["W_ratio"] == pytest.approx(ref.summary()["W_ratio"], abs=1e-9)

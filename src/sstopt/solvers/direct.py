@@ -37,7 +37,7 @@ from ..solution import PiecewisePolynomialControl, Solution, unsolved_solution
 from ..status import Status
 from .basins import guard_basin
 from .certificate import CertificateOptions
-from .collocation import NLPResult, RadauMesh, Transcription, transcribe
+from .collocation import IPOPT_SUCCESS, NLPResult, RadauMesh, Transcription, transcribe
 from .interpolate import INTERPOLATE_MAX_ERROR, interpolate
 from .mesh import RefinementOptions
 from .options import DirectOptions
@@ -244,18 +244,14 @@ class DirectCollocation:
                      tol=None, previous=None) -> tuple[_Level, float | None]:
         """Solve on one mesh; lift the final-time cap while the answer sits on it.
 
-        ``points`` (a warm start's :data:`NLP_POINTS`) holds the primal-dual optima of
-        the guess's NLPs: when this mesh's NLP is one of them, IPOPT starts from it
-        (``start="primal-dual"``), and from ``g`` with IPOPT's default initialisation if
-        that fails.  Otherwise ``previous``, a solved level ``(tr, res)`` of another mesh,
-        is interpolated onto this mesh's NLP, multipliers included
-        (:func:`~sstopt.solvers.interpolate.interpolate`), and IPOPT starts "primal-dual"
-        from there; unless it then converges fully (``Solve_Succeeded``), the level is
-        solved again from ``g`` as without it.  (The "primal" initialisation, a small
-        barrier and bound push from ``g``, saves an iteration or two per level but let the
-        30-interval refinement of
-        tests/solvers/test_basins.py's design 1 jump from the tf = 182 s optimum to the
-        worse one at 371 s: not used.)
+        IPOPT starts from the primal-dual points of :meth:`_starts` in turn (``previous``,
+        a solved level ``(tr, res)`` of this problem on another mesh, interpolated onto
+        this mesh's NLP; ``points``, a warm start's :data:`NLP_POINTS`, when this mesh's
+        NLP is one of the guess's), and from ``g`` with IPOPT's default initialisation
+        when none converges.  (The "primal" initialisation, a small barrier and bound
+        push from ``g``, saves an iteration or two per level but let the 30-interval
+        refinement of tests/solvers/test_basins.py's design 1 jump from the tf = 182 s
+        optimum to the worse one at 371 s: not used.)
         """
         o = self.options
         while True:
@@ -266,19 +262,15 @@ class DirectCollocation:
             tr = transcribe(pr, mesh, tol=o.nlp_tol, max_iter=o.max_iter, graph=o.graph,
                             compile_mode=o.compile_mode)
             build = time.perf_counter() - t0
-            point = points.get(tr.key) if points and tr.key is not None else None
-            start = "primal-dual"
-            if point is None and previous is not None:
-                p = interpolate(*previous, tr)
-                point, start = (p.w, p.lam_w, p.lam_g), "interpolated"
-            if point is not None:
+            res = None
+            for start, point, accept in self._starts(tr, points, previous):
                 res = tr.solve(point[0], start="primal-dual", lam_w0=point[1], lam_g0=point[2],
                                tol=tol)
                 log.append(_entry(label, mesh, res, build, pr, start, tol or o.nlp_tol))
                 build = 0.0
-                if start == "interpolated" and res.return_status != "Solve_Succeeded":
-                    point = None        # only a full convergence is kept (see the docstring)
-            if point is None or not res.success:
+                if res.return_status in accept:
+                    break
+            else:
                 g = g() if callable(g) else g
                 res = tr.solve(tr.pack(g), tol=tol)
                 log.append(_entry(label, mesh, res, build, pr, "cold", tol or o.nlp_tol))
@@ -291,6 +283,27 @@ class DirectCollocation:
             # On the cap: not an optimum of the free-time problem.  Lift it.
             cap = min(2.0 * cap, problem.tf_upper)
             g, points, previous = _guess_from(tr, res), None, None
+
+    @staticmethod
+    def _starts(tr: Transcription, points, previous):
+        """The primal-dual starts of ``tr``'s NLP, best first: ``(label, point, accepted)``.
+
+        ``point`` is ``(w, lam_w, lam_g)``; a solve from it is kept when its IPOPT
+        status is in ``accepted``.  The interpolation of ``previous`` (this problem, a
+        coarser mesh; :func:`~sstopt.solvers.interpolate.interpolate`) comes first and
+        must converge fully (``Solve_Succeeded``), then the guess's own optimum of this
+        NLP (a neighbour's, at other parameters or bounds).  The refinements of the
+        warm starts of ``sstopt reproduce`` (carpet, finite differences, configurations)
+        took 207 IPOPT iterations so, 433 with the neighbour's optima first (the whole
+        study: 1559 against 1794; W(tf)/W0 within 1e-10).  Lazy: a later start is made
+        only when an earlier one failed.
+        """
+        if previous is not None:
+            p = interpolate(*previous, tr)
+            yield "interpolated", (p.w, p.lam_w, p.lam_g), ("Solve_Succeeded",)
+        point = points.get(tr.key) if points and tr.key is not None else None
+        if point is not None:
+            yield "primal-dual", point, IPOPT_SUCCESS
 
     def _refine(self, problem, levels: list[_Level], cap, log, points=None) -> Solution:
         """Refine the mesh where the error estimate asks, with knots on the switches.
