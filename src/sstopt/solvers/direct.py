@@ -37,7 +37,7 @@ from ..solution import PiecewisePolynomialControl, Solution, unsolved_solution
 from ..status import Status
 from .basins import guard_basin
 from .certificate import CertificateOptions
-from .collocation import IPOPT_SUCCESS, NLPResult, RadauMesh, Transcription, transcribe
+from .collocation import NLPResult, RadauMesh, Transcription, transcribe
 from .interpolate import INTERPOLATE_MAX_ERROR, interpolate
 from .mesh import RefinementOptions
 from .options import DirectOptions
@@ -244,14 +244,18 @@ class DirectCollocation:
                      tol=None, previous=None) -> tuple[_Level, float | None]:
         """Solve on one mesh; lift the final-time cap while the answer sits on it.
 
-        IPOPT starts from the primal-dual points of :meth:`_starts` in turn (``previous``,
-        a solved level ``(tr, res)`` of this problem on another mesh, interpolated onto
-        this mesh's NLP; ``points``, a warm start's :data:`NLP_POINTS`, when this mesh's
-        NLP is one of the guess's), and from ``g`` with IPOPT's default initialisation
-        when none converges.  (The "primal" initialisation, a small barrier and bound
-        push from ``g``, saves an iteration or two per level but let the 30-interval
-        refinement of tests/solvers/test_basins.py's design 1 jump from the tf = 182 s
-        optimum to the worse one at 371 s: not used.)
+        IPOPT starts "primal-dual" from the points of :meth:`_starts`, in turn: with
+        ``previous``, a solved level ``(tr, res)`` of another mesh, that level's optimum
+        interpolated onto this mesh's NLP, multipliers included
+        (:func:`~sstopt.solvers.interpolate.interpolate`; kept only when IPOPT then
+        converges fully, ``Solve_Succeeded``); then, when this mesh's NLP is one of
+        ``points`` (a warm start's :data:`NLP_POINTS`, the primal-dual optima of the
+        guess's NLPs), from that optimum.  When none of them succeeds, from ``g`` with
+        IPOPT's default initialisation.  (The "primal" initialisation, a small
+        barrier and bound push from ``g``, saves an iteration or two per level but let the
+        30-interval refinement of
+        tests/solvers/test_basins.py's design 1 jump from the tf = 182 s optimum to the
+        worse one at 371 s: not used.)
         """
         o = self.options
         while True:
@@ -263,14 +267,17 @@ class DirectCollocation:
                             compile_mode=o.compile_mode)
             build = time.perf_counter() - t0
             res = None
-            for start, point, accept in self._starts(tr, points, previous):
+            for start, point in self._starts(tr, points, previous):
                 res = tr.solve(point[0], start="primal-dual", lam_w0=point[1], lam_g0=point[2],
                                tol=tol)
                 log.append(_entry(label, mesh, res, build, pr, start, tol or o.nlp_tol))
                 build = 0.0
-                if res.return_status in accept:
+                # only a full convergence from an interpolated point is kept (docstring)
+                if res.success and (start != "interpolated"
+                                    or res.return_status == "Solve_Succeeded"):
                     break
-            else:
+                res = None
+            if res is None:
                 g = g() if callable(g) else g
                 res = tr.solve(tr.pack(g), tol=tol)
                 log.append(_entry(label, mesh, res, build, pr, "cold", tol or o.nlp_tol))
@@ -285,25 +292,26 @@ class DirectCollocation:
             g, points, previous = _guess_from(tr, res), None, None
 
     @staticmethod
-    def _starts(tr: Transcription, points, previous):
-        """The primal-dual starts of ``tr``'s NLP, best first: ``(label, point, accepted)``.
+    def _starts(tr, points, previous):
+        """The primal-dual points to start ``tr``'s NLP from, in the order they are tried.
 
-        ``point`` is ``(w, lam_w, lam_g)``; a solve from it is kept when its IPOPT
-        status is in ``accepted``.  The interpolation of ``previous`` (this problem, a
-        coarser mesh; :func:`~sstopt.solvers.interpolate.interpolate`) comes first and
-        must converge fully (``Solve_Succeeded``), then the guess's own optimum of this
-        NLP (a neighbour's, at other parameters or bounds).  The refinements of the
-        warm starts of ``sstopt reproduce`` (carpet, finite differences, configurations)
-        took 207 IPOPT iterations so, 433 with the neighbour's optima first (the whole
-        study: 1559 against 1794; W(tf)/W0 within 1e-10).  Lazy: a later start is made
-        only when an earlier one failed.
+        A refinement level (``previous`` given) starts from the previous level's optimum
+        interpolated onto it, then from the guess's optimum of the same NLP
+        (:data:`NLP_POINTS`); a first level from the latter only.  The interpolated
+        point comes first because it is of this very problem: measured on the 100-case
+        C_D0 x C_3 sweep of benchmarks/bench_sweep.py (worker-kept neighbours, one step
+        of the grid away), the 20-interval levels took 4 IPOPT iterations from it in
+        every case, against 4 to 6 from the neighbour's optimum with four cases at 23 to
+        60 (954 iterations in all against 772); W(tf)/W0 within 1e-10.  On the warm
+        starts of ``sstopt reproduce`` (carpet, finite differences, configurations) the
+        refinements took 207 iterations against 433 (W(tf)/W0 within 1e-10).
         """
         if previous is not None:
             p = interpolate(*previous, tr)
-            yield "interpolated", (p.w, p.lam_w, p.lam_g), ("Solve_Succeeded",)
+            yield "interpolated", (p.w, p.lam_w, p.lam_g)
         point = points.get(tr.key) if points and tr.key is not None else None
         if point is not None:
-            yield "primal-dual", point, IPOPT_SUCCESS
+            yield "primal-dual", point
 
     def _refine(self, problem, levels: list[_Level], cap, log, points=None) -> Solution:
         """Refine the mesh where the error estimate asks, with knots on the switches.
