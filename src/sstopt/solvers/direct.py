@@ -302,9 +302,7 @@ class DirectCollocation:
         C_D0 x C_3 sweep of benchmarks/bench_sweep.py (worker-kept neighbours, one step
         of the grid away), the 20-interval levels took 4 IPOPT iterations from it in
         every case, against 4 to 6 from the neighbour's optimum with four cases at 23 to
-        60 (954 iterations in all against 772); W(tf)/W0 within 1e-10.  On the warm
-        starts of ``sstopt reproduce`` (carpet, finite differences, configurations) the
-        refinements took 207 iterations against 433 (W(tf)/W0 within 1e-10).
+        60 (954 iterations in all against 772); W(tf)/W0 within 1e-10.
         """
         if previous is not None:
             p = interpolate(*previous, tr)
