@@ -36,9 +36,45 @@ def test_not_applicable_returns_none():
     pr = lq_free_start()
     c = PiecewisePolynomialControl((0.0, 1.0), (((1.0,), (2.0,)),))
     assert integrate_piecewise(pr, c, [0.0], 2.0, None, 1e-9, 1e-9, [1.0]) is None
-    # times at different relative positions in the two intervals
-    assert integrate_piecewise(pr, c, [0.0], 2.0, [0.5, 1.0, 1.7, 2.0], 1e-9, 1e-9,
+    # a control without polynomials
+    assert integrate_piecewise(pr, lambda t: np.ones(1), [0.0], 2.0, [1.0, 2.0], 1e-9, 1e-9,
                                [1.0]) is None
+
+
+def test_times_at_other_relative_positions_in_each_interval():
+    """u = 1 then 2: x = t, then 1 + 2 (t - 1), at times that no common grid holds."""
+    pr = lq_free_start()
+    c = PiecewisePolynomialControl((0.0, 1.0), (((1.0,), (2.0,)),))
+    t = [0.0, 0.5, 1.0, 1.7, 2.0]
+    r = integrate_piecewise(pr, c, [0.0], 2.0, t, 1e-12, 1e-12, [1.0])
+    assert r is not None and r.success
+    np.testing.assert_allclose(r.y[0], [0.0, 0.5, 1.0, 2.4, 3.0], atol=1e-10)
+
+
+def test_bound_arcs_hold_the_bound_exactly():
+    """An arc control: u = t - 1 clipped to [-1, 0.5], held at -1 on [0.2, 0.6] (a lower arc
+    the polynomial itself does not reach); x is the integral, in closed form."""
+    from sstopt.solvers.arcs import Arc, ArcControl
+
+    pr = lq_free_start()
+    base = PiecewisePolynomialControl((0.0,), (((1.0, -1.0),),), (-1.0,), (0.5,))
+    arcs = [Arc(0, 0.0, 0.2, "interior"), Arc(0, 0.2, 0.6, "lower"), Arc(0, 0.6, 2.0, "interior")]
+    c = ArcControl.build(base, arcs, (-1.0,), (0.5,))
+
+    def exact(t: float) -> float:
+        f = lambda s: s * s / 2 - s  # noqa: E731  (the integral of s - 1)
+        if t <= 0.2:
+            return f(t)
+        if t <= 0.6:
+            return f(0.2) - (t - 0.2)
+        if t <= 1.5:
+            return f(0.2) - 0.4 + f(t) - f(0.6)
+        return f(0.2) - 0.4 + f(1.5) - f(0.6) + 0.5 * (t - 1.5)
+
+    t = [0.1, 0.4, 0.9, 1.7, 2.0]
+    r = integrate_piecewise(pr, c, [0.0], 2.0, t, 1e-12, 1e-12, [1.0])
+    assert r is not None and r.success
+    np.testing.assert_allclose(r.y[0], [exact(v) for v in t], atol=1e-9)
 
 
 def test_ascent_matches_solve_ivp(baseline_solution):
@@ -48,5 +84,23 @@ def test_ascent_matches_solve_ivp(baseline_solution):
     assert fast.message.startswith("CVODES")
     ref = s.resimulate(rtol=1e-12, atol=1e-12, t_eval=s.t, method="DOP853")
     scale = np.asarray(s.problem.x_scale)[:, None]
-    assert np.max(np.abs(fast.y - ref.y) / scale) < 2e-6
+    # CVODES at TIGHTER times the requested tolerances: measured 8.9e-9 (2.4e-6 untightened)
+    assert np.max(np.abs(fast.y - ref.y) / scale) < 5e-8
     assert s.checks["resim_max_rel_error"] < 1e-4
+
+
+def test_ascent_with_a_bound_arc_matches_solve_ivp():
+    """A heat load of 1.6e5 BTU/ft^2 holds alpha on its lower bound over an arc: the check's
+    CVODES re-simulation, stretch by stretch, against DOP853 at tight tolerances."""
+    from sstopt.config.loader import load_case
+    from sstopt.solvers import solve
+
+    s = solve(load_case("baseline", ["mission.heat_load_max_BTU_ft2=1.6e5"]))
+    assert s.success and "lower" in {a.kind for a in s.control.arcs}
+    fast = s.resimulate(rtol=CHECK_RTOL, t_eval=s.t)
+    assert fast.message.startswith("CVODES")
+    ref = s.resimulate(rtol=1e-12, atol=1e-12, t_eval=s.t, method="DOP853")
+    scale = np.asarray(s.problem.x_scale)[:, None]
+    # measured 1.3e-7 (the minimum-heat-load ascent: 3.2e-4 with CVODES at the requested
+    # tolerances themselves, 4.5e-7 tightened)
+    assert np.max(np.abs(fast.y - ref.y) / scale) < 2e-6

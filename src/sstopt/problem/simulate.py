@@ -31,6 +31,20 @@ from .ocp import OptimalControlProblem
 
 _ACCUM: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
+#: Factor on the requested tolerances of every CVODES re-simulation (this module's and
+#: :mod:`sstopt.problem.simulate_spline`'s).  CVODES bounds the local error of each
+#: step, and on the ascent its global error is a thousand to a hundred thousand times
+#: that, where DOP853's is about a hundred times.  Measured against DOP853 at
+#: rtol = atol = 1e-13, in the state scales (max over the nodes): the indirect
+#: baseline (one pass, 600 steps) misses by 2.9e-6 at rtol 1e-9, atol 1e-10, by 3e-9 at
+#: 1e-12 / 1e-13; the direct baseline (interval by interval) by 2.4e-6 at 1e-9 and
+#: 8.2e-9 at 1e-12; the minimum-heat-load ascent (bound arcs, piece by piece) by 3.2e-4
+#: at 1e-9 and 4.5e-7 at 1e-12 (DOP853 itself at 1e-10: 1.2e-8 and 9.1e-9).  A thousand
+#: times tighter keeps the integrator's own error within a few hundredths of the
+#: collocation's (1e-6 to 1e-5) and below 1 % of the re-simulation tolerance (1e-4),
+#: at 1.4x the cost (2.3 -> 3.2 ms on the direct baseline).
+TIGHTER = 1e-3
+
 
 @dataclass
 class IntegrationResult:
@@ -91,7 +105,8 @@ def _interval_function(pr: OptimalControlProblem, n_coef: int, grid: tuple[float
         u.append(acc)
     prm = ca.vertcat(h, ca.vec(coef), lo, hi, xs, p)
     ode = h * pr.dynamics(x * xs, ca.vertcat(*u), p) / xs
-    opts = {"reltol": rtol, "abstol": atol, "linear_multistep_method": "adams",
+    opts = {"reltol": rtol * TIGHTER, "abstol": atol * TIGHTER,
+            "linear_multistep_method": "adams",
             "nonlinear_solver_iteration": "functional", "max_num_steps": 100000,
             "print_stats": False, "show_eval_warnings": False}
     F = ca.integrator("interval", "cvodes", {"x": x, "t": s, "p": prm, "ode": ode}, 0.0,
@@ -128,25 +143,104 @@ def _polynomial_view(control):
                            lower=control.lower, upper=control.upper)
 
 
+def _shift(coefs: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Coefficients (highest power first, last axis) of ``p(d + s)`` in ``s``, for each row."""
+    out = np.zeros_like(coefs)
+    for j in range(coefs.shape[-1]):          # Horner on polynomials: out = out * (s + d) + c
+        nxt = np.zeros_like(out)
+        nxt[..., :-1] = out[..., 1:]
+        nxt += out * d[..., None]
+        nxt[..., -1] += coefs[..., j]
+        out = nxt
+    return out
+
+
+def _pieces(control, edges: np.ndarray, t_in: np.ndarray):
+    """The control as one polynomial per stretch between its jumps and the times ``t_in``.
+
+    Returns ``(view, stretch_edges, keep)``: ``view`` has ``starts``,
+    ``coefficients`` (in time from each stretch's start), ``lower``/``upper``;
+    ``keep`` selects, among the ends of the stretches, those at ``t_in``.  On a
+    bound arc of an :class:`~sstopt.solvers.arcs.ArcControl` the control is the
+    bound (a constant); elsewhere the base polynomial of the mesh interval,
+    clipped to the bounds.  None for a control without polynomials.
+    """
+    arcs = getattr(control, "arcs", None)
+    base = control.base if arcs is not None else control
+    if not hasattr(base, "coefficients") or not hasattr(base, "starts"):
+        return None
+    tf = edges[-1]
+    if t_in.size and (np.any(np.diff(t_in) <= 0) or t_in[-1] > tf * (1 + 1e-12)):
+        return None
+    tol = 1e-12 * max(abs(tf), 1.0)
+    cuts = np.unique(np.concatenate([edges, t_in]))
+    cuts = cuts[np.concatenate([[True], np.diff(cuts) > tol])]
+    cuts[-1] = max(cuts[-1], tf)
+    if cuts.size < 2:
+        return None
+    mid = 0.5 * (cuts[:-1] + cuts[1:])
+    b_starts = np.asarray(base.starts, float)
+    k = np.clip(np.searchsorted(b_starts, mid, side="right") - 1, 0, b_starts.size - 1)
+    n_u = len(base.coefficients)
+    n_coef = max(len(c) for ci in base.coefficients for c in ci)
+    C = np.zeros((b_starts.size, n_u, n_coef))
+    for i, ci in enumerate(base.coefficients):
+        for j, c in enumerate(ci):
+            C[j, i, n_coef - len(c):] = c
+    lower = getattr(control, "lower", None)
+    upper = getattr(control, "upper", None)
+    P = _shift(C[k], np.repeat((cuts[:-1] - b_starts[k])[:, None], n_u, axis=1))
+    for arc in arcs or ():
+        if arc.kind == "interior":
+            continue
+        on = (mid >= arc.t0) & (mid <= arc.t1)
+        value = lower[arc.control] if arc.kind == "lower" else upper[arc.control]
+        P[on, arc.control, :] = 0.0
+        P[on, arc.control, -1] = value
+    ends = cuts[1:]
+    keep = np.zeros(ends.size, bool)
+    if t_in.size:
+        at = np.clip(np.searchsorted(ends, t_in - tol, side="left"), 0, ends.size - 1)
+        if np.any(np.abs(ends[at] - t_in) > tol) or np.unique(at).size != at.size:
+            return None
+        keep[at] = True
+    coefs = tuple(tuple(tuple(P[j, i]) for j in range(P.shape[0])) for i in range(n_u))
+    view = SimpleNamespace(starts=tuple(cuts[:-1]), coefficients=coefs, lower=lower,
+                           upper=upper)
+    return view, cuts, keep
+
+
 def integrate_piecewise(pr: OptimalControlProblem, control, x0, tf: float, t_eval,
                         rtol: float, atol: float, scale) -> IntegrationResult | None:
     """Integrate ``pr`` from ``x0`` under the piecewise ``control`` to ``tf``; states at ``t_eval``.
 
     ``control`` is a :class:`~sstopt.solution.PiecewisePolynomialControl`
-    (``starts``, ``coefficients[i][k]``, optional ``lower``/``upper``);
-    ``atol`` applies to the states divided by ``scale``.  Returns None where
-    this path does not apply (then use ``solve_ivp``).
+    (``starts``, ``coefficients[i][k]``, optional ``lower``/``upper``) or an
+    :class:`~sstopt.solvers.arcs.ArcControl` over one (bound arcs held exactly);
+    ``atol`` applies to the states divided by ``scale``.  When ``t_eval`` sits
+    at the same relative positions in every interval (the solution's nodes on
+    its own mesh), each interval is one integrator call with those outputs;
+    otherwise (bound arcs split the intervals, other times) every stretch
+    between consecutive control jumps and requested times is one call
+    (:func:`_pieces`).  Returns None where this path does not apply (then use
+    ``solve_ivp``).
     """
     control = _polynomial_view(control)
     starts = np.asarray(getattr(control, "starts", ()), float)
-    if t_eval is None or starts.size < 2 or not hasattr(control, "coefficients"):
-        return None                                # not one polynomial per interval
+    if t_eval is None or starts.size < 2:
+        return None
     edges = np.append(starts, tf)
     t_eval = np.asarray(t_eval, float)
     t_in = t_eval[t_eval > 0.0]
-    grid = _relative_grid(edges, t_in)
-    if grid is None:
-        return None
+    grid = _relative_grid(edges, t_in) if hasattr(control, "coefficients") else None
+    if grid is None:                   # times elsewhere, or bound arcs: one piece per step
+        pieces = _pieces(control, edges, t_in)
+        if pieces is None:
+            return None
+        control, edges, keep = pieces
+        starts, grid = edges[:-1], np.array([1.0])
+    else:
+        keep = None
     K = starts.size
     coefs = control.coefficients
     n_coef = max(len(c) for ci in coefs for c in ci)
@@ -174,6 +268,8 @@ def integrate_piecewise(pr: OptimalControlProblem, control, x0, tf: float, t_eva
     # column k of xg is vec(x at the grid) of interval k: grid point major, state minor
     Y = np.asarray(xg).T.reshape(K, grid.size, pr.n_x)
     y = Y.reshape(K * grid.size, pr.n_x).T * scale[:, None]
+    if keep is not None:
+        y = y[:, keep]
     if t_eval.size > t_in.size:                          # t = 0 requested: the initial state
         y = np.hstack([np.asarray(x0, float)[:, None], y])
     return IntegrationResult(True, "CVODES reached the end of every interval.", t_eval, y)

@@ -24,17 +24,10 @@ import numpy as np
 from .. import interrupt
 from .functions import dynamics_function
 from .ocp import OptimalControlProblem
-from .simulate import IntegrationResult
+from .simulate import TIGHTER, IntegrationResult
 
 __all__ = ["TIGHTER", "integrate_spline"]
 
-#: Factor on the requested tolerances.  CVODES bounds the local error of each step, and
-#: on the ascent its global error is about a thousand times that: at rtol 1e-9, atol
-#: 1e-10 (scaled) it misses an accurate DOP853 integration by 2.9e-6 of the state
-#: scales, at 1e-12 / 1e-13 by 3e-9 (the indirect baseline, 600 steps; 5 ms either way).
-#: Running a thousand times tighter keeps the integrator's own error a few hundredths
-#: of the 1e-6 that the check accepts.
-TIGHTER = 1e-3
 
 
 def integrate_spline(pr: OptimalControlProblem, control, x0, tf: float, t_eval,
