@@ -1,4 +1,4 @@
-"""Benchmark of the issue-10 ascent cases (median of several runs; wall seconds).
+"""Benchmark of the issue-10 ascent cases (median of several runs; wall and CPU seconds).
 
 Cases:
 - unreachable, cold: ``vehicle.propulsion.C1 = 0.09`` (the thrust coefficient is
@@ -6,9 +6,12 @@ Cases:
 - unreachable, warm: the same started from the baseline solution;
 - design 1 warm: the basin-jump design of issue 10 started from the baseline
   (warm start, jump detected, cold start tried, the better optimum kept);
-- frontier: the minimum-heat-load ascent (``mission.objective = "min-heat-load"``).
+- frontier: the minimum-heat-load ascent (``mission.objective = "min-heat-load"``),
+  by a plain cold start and as ``sstopt reproduce`` solves it
+  (:func:`sstopt.studies.trade.frontier_solve`: every screening start first).
 
-Run: ``python benchmarks/bench_frontier.py [--runs N]``.
+Run: ``python benchmarks/bench_frontier.py [--runs N]``.  The CPU column
+(``time.process_time``) is the steadier figure on a shared machine.
 """
 
 from __future__ import annotations
@@ -25,9 +28,9 @@ DESIGN_1 = ["vehicle.aero.S_ft2=1200", "vehicle.aero.CD0=0.032", "vehicle.propul
 def _time(fn, runs):
     out = []
     for _ in range(runs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         s = fn()
-        out.append((time.perf_counter() - t0, str(s.status)))
+        out.append((time.perf_counter() - t0, str(s.status), time.process_time() - c0))
     return out
 
 
@@ -38,6 +41,7 @@ def main() -> None:
 
     from sstopt.config.loader import load_case
     from sstopt.solvers import solve
+    from sstopt.studies.trade import frontier_solve
 
     base = solve(load_case("baseline"))
     weak = load_case("baseline", ["vehicle.propulsion.C1=0.09"])
@@ -48,12 +52,14 @@ def main() -> None:
         ("unreachable (C1 0.09), warm", _time(lambda: solve(weak, guess=base), args.runs)),
         ("design 1, warm off baseline", _time(lambda: solve(d1, guess=base), args.runs)),
         ("minimum heat load, cold", _time(lambda: solve(low), args.runs)),
+        ("frontier, as reproduce does", _time(lambda: frontier_solve(base.case), args.runs)),
     ]
-    print(f"{'case':30s} {'median s':>9s} {'min s':>7s} {'max s':>7s}  status")
+    print(f"{'case':30s} {'median s':>9s} {'min s':>7s} {'max s':>7s} {'CPU s':>7s}  status")
     for name, res in rows:
         times = [r[0] for r in res]
+        cpu = statistics.median(r[2] for r in res)
         print(f"{name:30s} {statistics.median(times):9.3f} {min(times):7.3f} {max(times):7.3f}"
-              f"  {','.join(sorted({r[1] for r in res}))}")
+              f" {cpu:7.3f}  {','.join(sorted({r[1] for r in res}))}")
 
 
 if __name__ == "__main__":

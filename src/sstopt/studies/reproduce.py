@@ -142,12 +142,13 @@ def _task_lambda_q(unconstrained_case: Case, con: Solution) -> Solution | None:
     return indirect.search_lambda_q_zero(ascent_problem(unconstrained_case), con)
 
 
-#: Estimated CPU seconds of each kind of task (measured with warm compile caches on the
-#: shared 2-core machine); they only order the ready tasks (the longest chain of work
-#: first: the frontier and the walk up from it, then the unconstrained baseline and the
-#: walk down from it, then the heat-limited baseline, its polish and the lambda_Q search).
-TASK_COST_S = {"base": 0.4, "frontier": 3.5, "trade_low": 2.0, "trade_top": 3.0,
-               "config": 0.15, "carpet": 0.45, "fd": 0.2, "polish": 0.15, "lambda_q": 1.7}
+#: Estimated CPU seconds of each kind of task (medians of one ``--jobs 2`` run with warm
+#: compile caches on the shared 2-core machine, after issue 13's primal-dual mesh
+#: interpolation); they only order the ready tasks (the longest chain of work first: the
+#: frontier and the walk up from it, then the unconstrained baseline and the walk down
+#: from it, then the heat-limited baseline, its polish and the lambda_Q search).
+TASK_COST_S = {"base": 0.2, "frontier": 1.5, "trade_low": 1.6, "trade_top": 1.6,
+               "config": 0.07, "carpet": 0.2, "fd": 0.07, "polish": 0.1, "lambda_q": 1.4}
 
 
 def base_name(heat: str) -> str:

@@ -58,9 +58,11 @@ NEAR_FRONTIER = (0.005, 0.01, 0.02)
 #: intervals), and refining the first (the 12-interval one, tf 306 s against the
 #: optimum's 65 s) takes four refinements, 305 IPOPT iterations on 32 to 71
 #: intervals; refining the best screen takes two, 46 iterations on 18 and 25
-#: intervals.  Measured on the baseline (CPU, medians of 5, loaded 2-core machine):
-#: 2.17 s against 0.81 s, the same optimum (W(tf)/W0 within 8e-10, the heat-load
-#: objective 1.7e-9 lower).
+#: intervals.  Measured on the four configurations' frontiers (CPU s, medians of 3,
+#: loaded 2-core machine; refine-the-first against screen-all): baseline 2.42 / 0.71,
+#: high L/D 0.30 / 0.44, high T/W 0.28 / 1.08, low SFC 0.31 / 0.52, in all 3.31 / 2.75;
+#: the same optima (W(tf)/W0 within 6.4e-9, heat load within 2e-9).  The study
+#: (``sstopt reproduce``) solves the baseline's frontier only.
 FRONTIER_SCREEN_ALL = True
 
 
