@@ -43,9 +43,9 @@ def _check_basin_record(warm, cold):
 def screened_baseline():
     """The baseline as issue 10 measured it: every screening start, then 12 and 24 intervals.
 
-    (The default cold start now refines its first certified candidate, ending on 8, 16
-    and 32 intervals; warm-started from that solution design 1 finds the better optimum
-    by itself, so the basin check would have nothing to catch.)
+    (The default cold start refines its first certified candidate instead, on other
+    meshes (12 then 20 intervals today); warm-started from that solution design 1 finds
+    the better optimum by itself, so the basin check would have nothing to catch.)
     """
     options = DirectOptions(screen_all=True)
     return DirectCollocation(options).solve(ascent_problem(load_case("baseline")))
