@@ -291,3 +291,28 @@ def test_compiled_transcriptions_are_shared_only_when_equal(baseline_solution):
     assert b.summary()["peak_q_psf"] <= 6000.0
     assert b.objective == pytest.approx(b_fresh.objective, abs=1e-7)
     assert a.objective > b.objective   # the tighter limit costs more
+
+
+def test_reachability_proof_runs_once_per_problem_and_still_refuses(baseline_solution):
+    """A warm start runs the problem's reachability proof (check_reachable) once per
+    problem object: solved again, the kept outcome answers, a proof of infeasibility
+    included; a problem whose proof passes is solved."""
+    from sstopt.problem.ocp import ProblemInfeasible
+
+    calls = []
+
+    def refuse():
+        calls.append(1)
+        raise ProblemInfeasible("no energy gain anywhere (test)")
+
+    pr = dataclasses.replace(baseline_solution.problem, check_reachable=refuse)
+    solver = DirectCollocation(DirectOptions.from_case(baseline_solution.case))
+    for _ in range(2):
+        s = solver.solve(pr, guess=baseline_solution)
+        assert s.status == "infeasible" and "no energy gain anywhere (test)" in s.message
+    assert len(calls) == 1
+    passed = []
+    ok = dataclasses.replace(baseline_solution.problem, check_reachable=lambda: passed.append(1))
+    for _ in range(2):
+        assert solver.solve(ok, guess=baseline_solution).status == "optimal"
+    assert len(passed) == 1
