@@ -18,3 +18,12 @@ def finish(report: dict, path: str | None, note: str) -> None:
     if path:
         with open(path, "w") as fh:
             json.dump(report, fh, indent=1)
+
+
+def bytecode_as_installed() -> None:
+    """Let this process's children write and use ``.pyc`` files, as a normal install does.
+
+    A sandbox that sets ``PYTHONDONTWRITEBYTECODE`` makes every child process compile the
+    package from source (0.14 s of CPU for sstopt alone); a user's machine does not.
+    """
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)

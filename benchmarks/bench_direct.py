@@ -27,7 +27,7 @@ import sys
 import tempfile
 import time
 
-from _common import finish, stats
+from _common import bytecode_as_installed, finish, stats
 
 FRESH = r"""
 import json, time
@@ -59,6 +59,7 @@ def _process(env: dict) -> dict:
 
 
 def main() -> None:
+    bytecode_as_installed()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--json", help="write the figures to this file")

@@ -52,7 +52,7 @@ import subprocess
 import sys
 import time
 
-from _common import finish
+from _common import bytecode_as_installed, finish
 
 HEAT_LIMIT = 2.48e5          # BTU/ft^2, the seed's heat-constrained case
 
@@ -390,6 +390,7 @@ def _one(program: str, heat: bool, args) -> dict:
 
 
 def main() -> None:
+    bytecode_as_installed()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5, help="paired runs (>= 5 for the table)")
     ap.add_argument("--heat", action="store_true", help="only the heat-limited case")

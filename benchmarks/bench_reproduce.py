@@ -24,8 +24,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from _common import bytecode_as_installed
+
 
 def main() -> None:
+    bytecode_as_installed()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--jobs", type=int, default=2)

@@ -17,6 +17,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from _common import bytecode_as_installed
+
 SPEC = Path(__file__).resolve().parents[1] / "examples" / "size_engine_heat.toml"
 
 RUN = r"""
@@ -32,6 +34,7 @@ print(json.dumps({"wall": dt, "status": s["status"], "payload": s["payload_lb"],
 
 
 def main() -> None:
+    bytecode_as_installed()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3)
     args = ap.parse_args()
