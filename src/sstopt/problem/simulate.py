@@ -143,6 +143,16 @@ def _polynomial_view(control):
                            lower=control.lower, upper=control.upper)
 
 
+def _coefficient_array(coefficients, K: int) -> np.ndarray:
+    """``coefficients[i][k]`` (highest power first, any lengths) as a (K, n_u, n_coef) array."""
+    n_coef = max(len(c) for ci in coefficients for c in ci)
+    C = np.zeros((K, len(coefficients), n_coef))
+    for i, ci in enumerate(coefficients):
+        for k, c in enumerate(ci):
+            C[k, i, n_coef - len(c):] = c
+    return C
+
+
 def _shift(coefs: np.ndarray, d: np.ndarray) -> np.ndarray:
     """Coefficients (highest power first, last axis) of ``p(d + s)`` in ``s``, for each row."""
     out = np.zeros_like(coefs)
@@ -158,9 +168,10 @@ def _shift(coefs: np.ndarray, d: np.ndarray) -> np.ndarray:
 def _pieces(control, edges: np.ndarray, t_in: np.ndarray):
     """The control as one polynomial per stretch between its jumps and the times ``t_in``.
 
-    Returns ``(view, stretch_edges, keep)``: ``view`` has ``starts``,
-    ``coefficients`` (in time from each stretch's start), ``lower``/``upper``;
-    ``keep`` selects, among the ends of the stretches, those at ``t_in``.  On a
+    Returns ``(C, stretch_edges, keep)``: ``C[k, i]`` are the coefficients of
+    control ``i`` on stretch ``k`` (highest power first, in time from the stretch's
+    start, as :func:`_coefficient_array` lays them out); ``keep`` selects, among the
+    ends of the stretches, those at ``t_in``.  On a
     bound arc of an :class:`~sstopt.solvers.arcs.ArcControl` the control is the
     bound (a constant); elsewhere the base polynomial of the mesh interval,
     clipped to the bounds.  None for a control without polynomials.
@@ -181,20 +192,14 @@ def _pieces(control, edges: np.ndarray, t_in: np.ndarray):
     mid = 0.5 * (cuts[:-1] + cuts[1:])
     b_starts = np.asarray(base.starts, float)
     k = np.clip(np.searchsorted(b_starts, mid, side="right") - 1, 0, b_starts.size - 1)
-    n_u = len(base.coefficients)
-    n_coef = max(len(c) for ci in base.coefficients for c in ci)
-    C = np.zeros((b_starts.size, n_u, n_coef))
-    for i, ci in enumerate(base.coefficients):
-        for j, c in enumerate(ci):
-            C[j, i, n_coef - len(c):] = c
-    lower = getattr(control, "lower", None)
-    upper = getattr(control, "upper", None)
+    C = _coefficient_array(base.coefficients, b_starts.size)
+    n_u = C.shape[1]
     P = _shift(C[k], np.repeat((cuts[:-1] - b_starts[k])[:, None], n_u, axis=1))
     for arc in arcs or ():
         if arc.kind == "interior":
             continue
         on = (mid >= arc.t0) & (mid <= arc.t1)
-        value = lower[arc.control] if arc.kind == "lower" else upper[arc.control]
+        value = control.lower[arc.control] if arc.kind == "lower" else control.upper[arc.control]
         P[on, arc.control, :] = 0.0
         P[on, arc.control, -1] = value
     ends = cuts[1:]
@@ -204,10 +209,7 @@ def _pieces(control, edges: np.ndarray, t_in: np.ndarray):
         if np.any(np.abs(ends[at] - t_in) > tol) or np.unique(at).size != at.size:
             return None
         keep[at] = True
-    coefs = tuple(tuple(tuple(P[j, i]) for j in range(P.shape[0])) for i in range(n_u))
-    view = SimpleNamespace(starts=tuple(cuts[:-1]), coefficients=coefs, lower=lower,
-                           upper=upper)
-    return view, cuts, keep
+    return P, cuts, keep
 
 
 def integrate_piecewise(pr: OptimalControlProblem, control, x0, tf: float, t_eval,
@@ -237,20 +239,15 @@ def integrate_piecewise(pr: OptimalControlProblem, control, x0, tf: float, t_eva
         pieces = _pieces(control, edges, t_in)
         if pieces is None:
             return None
-        control, edges, keep = pieces
-        starts, grid = edges[:-1], np.array([1.0])
+        C, edges, keep = pieces
+        grid = np.array([1.0])
     else:
-        keep = None
-    K = starts.size
-    coefs = control.coefficients
-    n_coef = max(len(c) for ci in coefs for c in ci)
-    C = np.zeros((K, pr.n_u, n_coef))
-    for i, ci in enumerate(coefs):
-        for k, c in enumerate(ci):
-            C[k, i, n_coef - len(c):] = c
-    lower = control.lower if control.lower is not None else [-np.inf] * pr.n_u
-    upper = control.upper if control.upper is not None else [np.inf] * pr.n_u
-    bounded = (control.lower is not None, control.upper is not None)
+        C, keep = _coefficient_array(control.coefficients, starts.size), None
+    K, n_coef = C.shape[0], C.shape[2]
+    lower, upper = getattr(control, "lower", None), getattr(control, "upper", None)
+    bounded = (lower is not None, upper is not None)
+    lower = lower if lower is not None else [-np.inf] * pr.n_u
+    upper = upper if upper is not None else [np.inf] * pr.n_u
     lo = np.nan_to_num(np.asarray(lower, float), neginf=-1e300)
     hi = np.nan_to_num(np.asarray(upper, float), posinf=1e300)
     pv = np.asarray(pr.parameter_values, float)
