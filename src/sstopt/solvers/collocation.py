@@ -142,7 +142,7 @@ def _read_only(a: np.ndarray) -> np.ndarray:
 @functools.lru_cache(maxsize=16)
 def _radau_matrices(d: int) -> tuple[np.ndarray, np.ndarray]:
     """Differentiation matrix ``C[r, j]`` (d+1 by d) and quadrature weights ``B[j]`` (read-only)."""
-    tau = np.concatenate([[0.0], np.asarray(ca.collocation_points(d, "radau"))])
+    tau = np.concatenate([[0.0], radau_points(d)])
     C = np.zeros((d + 1, d + 1))
     B = np.zeros(d + 1)
     # coefficient arrays through the functions numpy.poly1d delegates to (the same
@@ -487,7 +487,7 @@ def _knot_rows(Uc, mesh: RadauMesh):
     beat the optimum.
     """
     d = mesh.degree
-    c = np.asarray(ca.collocation_points(d, "radau"))
+    c = radau_points(d)
 
     def basis(nodes, at):
         out = np.ones(nodes.size)

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .collocation import NLPResult, RadauMesh, Transcription, _radau_matrices
+from .collocation import NLPResult, RadauMesh, Transcription, _radau_matrices, radau_points
 from .mesh import _lagrange
 
 #: Two times (normalised, tau) closer than this are the same mesh point or node.
@@ -99,7 +99,7 @@ class _Pieces:
     def __init__(self, mesh: RadauMesh):
         self.b = mesh.breakpoints
         self.h = np.asarray(mesh.fractions, float)
-        self.c = np.concatenate([[0.0], np.asarray(ca.collocation_points(mesh.degree, "radau"))])
+        self.c = np.concatenate([[0.0], radau_points(mesh.degree)])
 
     def locate(self, tau: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray]:
         """Interval index and local coordinate ``s`` in [0, 1] of each tau."""

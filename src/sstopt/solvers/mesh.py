@@ -23,7 +23,6 @@ import functools
 import math
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from ..problem.functions import dynamics_function
@@ -49,7 +48,7 @@ def _lagrange(nodes: np.ndarray, at: np.ndarray) -> np.ndarray:
 def _integration_matrix(d: int) -> tuple[np.ndarray, np.ndarray]:
     """Radau points ``c`` (d) on (0, 1] and ``A`` with ``x(c_l) - x(0) = sum_m A[l, m] x'(c_m)``."""
     C, _B = _radau_matrices(d)
-    c = np.asarray(ca.collocation_points(d, "radau"))
+    c = radau_points(d)
     # C[r, j]: derivative at point j (1..d) of basis r (0..d); x'(c_j) = sum_r C[r, j] x_r
     A = np.linalg.inv(C[1:, :].T)
     return c, A
