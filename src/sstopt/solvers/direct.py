@@ -64,9 +64,9 @@ NLP_POINTS = "nlp_points"
 #: free knots where the NLP started them) of the mesh levels of a direct solve.  A warm
 #: start begins on the last-but-one of them, the very NLP whose optimum
 #: :data:`NLP_POINTS` holds, rather than on a uniform mesh of as many intervals (a
-#: different NLP, started from the trajectory alone: a heat-limited baseline's warm start
-#: took 11 IPOPT iterations there instead of 5, and chains of warm starts climbed to finer
-#: meshes).
+#: different NLP, started from the trajectory alone: the heat-limited baseline's warm
+#: starts to C_D0 + 5 % and to a 2.3e5 BTU/ft^2 limit took 11 and 15 IPOPT iterations there
+#: instead of 3 and 5, and chains of warm starts climbed to finer meshes).
 NLP_MESHES = "nlp_meshes"
 
 __all__ = ["DirectCollocation", "DirectOptions", "IPOPT_INFEASIBLE", "linear_guess"]
@@ -218,18 +218,16 @@ class DirectCollocation:
     def _warm(self, problem, guess, log) -> Solution:
         o = self.options
         g = guess.as_guess() if isinstance(guess, Solution) else guess
-        # a Solution carries its mesh history in info; an InitialGuess may carry the same
-        # hint as an optional ``meshes`` attribute (e.g. sstopt.studies.sweep's compact guess)
-        meshes = (guess.info.get("meshes") if isinstance(guess, Solution)
-                  else getattr(guess, "meshes", None))
+        # a Solution carries its mesh history and the primal-dual optima of its NLPs in
+        # info; an InitialGuess may carry the same hints as its ``meshes`` (e.g.
+        # sstopt.studies.sweep's compact guess) and ``nlp_points`` (a study that keeps them)
+        solved = isinstance(guess, Solution)
+        meshes = guess.info.get("meshes") if solved else guess.meshes
         n = meshes[-2] if meshes and len(meshes) > 1 else o.screen_intervals[0]
-        # the primal-dual optima of the guess's NLPs: a Solution's info, or an
-        # InitialGuess's ``nlp_points`` (a study that keeps them)
-        points = (guess.info.get(NLP_POINTS) if isinstance(guess, Solution)
-                  else getattr(guess, NLP_POINTS, None))
+        points = guess.info.get(NLP_POINTS) if solved else guess.nlp_points
         mesh = RadauMesh.uniform(n, o.degree)
         # on the guess's own last-but-one NLP when its optimum is known (NLP_MESHES)
-        nlp_meshes = guess.info.get(NLP_MESHES) if isinstance(guess, Solution) else None
+        nlp_meshes = guess.info.get(NLP_MESHES) if solved else None
         if points and nlp_meshes and len(nlp_meshes) > 1:
             start = nlp_meshes[-2]
             if start is not None and start.degree == o.degree:

@@ -53,17 +53,15 @@ WORKER_PRELOAD = "sstopt.studies.sweep.worker_setup"
 
 @dataclass(frozen=True)
 class CompactGuess(InitialGuess):
-    """An :class:`~sstopt.problem.ocp.InitialGuess` with the neighbour's mesh history.
+    """An :class:`~sstopt.problem.ocp.InitialGuess` from a neighbour's stored trajectory.
 
-    ``meshes`` (intervals of each mesh level of the neighbour's solve) lets
+    Its ``meshes`` (intervals of each mesh level of the neighbour's solve) let
     the direct solver start on the neighbour's last-but-one mesh, as it does
-    for a ``Solution`` guess.  ``nlp_points``, when given, are the primal-dual
+    for a ``Solution`` guess.  Its ``nlp_points``, when given, are the primal-dual
     optima of the neighbour's NLPs (``Solution.info["nlp_points"]``): IPOPT then
-    starts from them on the meshes they belong to, as from a kept Solution.
+    starts from them on the meshes they belong to, as from a kept Solution.  (Both
+    are fields of :class:`~sstopt.problem.ocp.InitialGuess` itself.)
     """
-
-    meshes: tuple[int, ...] | None = None
-    nlp_points: dict | None = None
 
 
 #: Optimal Solutions a worker process keeps for warm starts (:func:`solve_case`), the most
