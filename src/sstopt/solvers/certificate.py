@@ -323,10 +323,7 @@ def grid_hamiltonian(pr: OptimalControlProblem, X: np.ndarray, U: np.ndarray, Lm
             f = None
         if f is not None and f.shape == X.shape:
             H = np.sum(Lm * f, axis=0)
-            ref = np.asarray(fun["H_value"](X[:, :k], U[:, :k], Lm[:, :k], pv)).ravel()
-            size = float(np.max(np.abs(ref))) if np.all(np.isfinite(ref)) else math.nan
-            if (np.all(np.isfinite(H[:k])) and math.isfinite(size)
-                    and np.max(np.abs(H[:k] - ref)) <= 1e-10 * max(size, 1e-300)):
+            if _agrees(H[:k], fun["H_value"](X[:, :k], U[:, :k], Lm[:, :k], pv)):
                 return H
     return np.asarray(fun["H_value"](X, U, Lm, pv)).ravel()
 
@@ -359,14 +356,17 @@ def _outer_hamiltonian(pr: OptimalControlProblem, x: np.ndarray, lam: np.ndarray
     H = np.sum(lam[:, :, None] * f, axis=0)                       # (n, m)
     k = SPOT_CHECK_POINTS
     rows, cols = np.divmod(np.arange(k), m)                       # the first k grid points
-    ref = np.asarray(_functions(pr)["H_value"](x[:, rows], grid[:, cols], lam[:, rows],
-                                                pv)).ravel()
+    ref = _functions(pr)["H_value"](x[:, rows], grid[:, cols], lam[:, rows], pv)
+    return H if _agrees(H[rows, cols], ref) else None
+
+
+def _agrees(H: np.ndarray, ref) -> bool:
+    """True when the numpy Hamiltonian ``H`` matches CasADi's ``ref`` on the spot-check
+    points: all finite, within 1e-10 of the largest ``|ref|``."""
+    ref = np.asarray(ref).ravel()
     size = float(np.max(np.abs(ref))) if np.all(np.isfinite(ref)) else math.nan
-    Hk = H[rows, cols]
-    if (np.all(np.isfinite(Hk)) and math.isfinite(size)
-            and np.max(np.abs(Hk - ref)) <= 1e-10 * max(size, 1e-300)):
-        return H
-    return None
+    return bool(np.all(np.isfinite(H)) and math.isfinite(size)
+                and np.max(np.abs(H - ref)) <= 1e-10 * max(size, 1e-300))
 
 
 def node_data(tr, res) -> NodeData:
