@@ -372,17 +372,27 @@ class Transcription:
         """
         pr = self.problem
         xs = np.asarray(pr.x_scale, float)
+        lam_mesh = self.mesh_costates(res)
+        lam_s = np.vstack([np.interp(self.tau_nodes, self.mesh.breakpoints, lam_mesh[i])
+                           for i in range(pr.n_x)])
+        return lam_s / xs[:, None]
+
+    def mesh_costates(self, res: NLPResult) -> np.ndarray:
+        """Costates at the mesh points (n_x by intervals + 1), in the NLP's scaled units.
+
+        The multipliers :meth:`costates` reads: ``t0`` from the initial-state bound and
+        boundary-function multipliers, the interior mesh points from the continuity
+        rows, ``tf`` from the transversality condition.
+        """
         K = self.mesh.intervals
-        lam_mesh = np.zeros((pr.n_x, K + 1))
+        lam_mesh = np.zeros((self.problem.n_x, K + 1))
         grad = np.asarray(self.stats["terminal_gradient"](
             res.w, self.problem.parameter_values, res.lam_g[self.g_boundary])).ravel()
         first, last = self.idx_x[:, 0], self.idx_x[:, -1]
         lam_mesh[:, 0] = -(res.lam_w[first] + grad[first])
         lam_mesh[:, 1:K] = -res.lam_g[self.g_cont]
         lam_mesh[:, K] = grad[last] + res.lam_w[last]
-        lam_s = np.vstack([np.interp(self.tau_nodes, self.mesh.breakpoints, lam_mesh[i])
-                           for i in range(pr.n_x)])
-        return lam_s / xs[:, None]
+        return lam_mesh
 
     def integral(self, res: NLPResult, rate) -> np.ndarray:
         """Running integral of ``rate(x, u)`` at every node by the collocation quadrature.

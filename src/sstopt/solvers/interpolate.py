@@ -220,12 +220,7 @@ def _old_costates(src: Transcription, res: NLPResult, K: int, d: int,
     lam = np.zeros((nx, K, d + 1))
     nu_def = res.lam_g[:src.n_colloc_rows].reshape(K * d, nx).T
     lam[:, :, 1:] = (-nu_def / np.tile(B, K)[None, :]).reshape(nx, K, d)
-    if K > 1:
-        lam[:, 1:, 0] = -res.lam_g[src.g_cont]
-    grad = np.asarray(src.stats["terminal_gradient"](
-        res.w, src.problem.parameter_values, res.lam_g[src.g_boundary])).ravel()
-    first = src.idx_x[:, 0]
-    lam[:, 0, 0] = -(res.lam_w[first] + grad[first])
+    lam[:, :, 0] = src.mesh_costates(res)[:, :K]      # t0 and the interior mesh points
     return lam
 
 
