@@ -48,6 +48,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from ..io import atomic_write_text
+
 #: Version of the cache layout and key recipe; bump to invalidate every object.
 FORMAT = "1"
 
@@ -143,13 +145,11 @@ def _read_identities() -> dict:
 def _write_identities(data: dict) -> None:
     """Write the identities atomically; a cache that cannot be written is left as it is."""
     root = cache_dir()
-    tmp = root / f".{IDENTITIES_FILE}.{os.getpid()}.tmp"
     try:
         root.mkdir(parents=True, exist_ok=True)
-        tmp.write_text(json.dumps(data, indent=1))
-        os.replace(tmp, root / IDENTITIES_FILE)
+        atomic_write_text(root / IDENTITIES_FILE, json.dumps(data, indent=1))
     except OSError:
-        tmp.unlink(missing_ok=True)
+        pass
 
 
 def cache_key(oracle_serialized: str, cc_identity: str) -> str:
