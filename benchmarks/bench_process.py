@@ -34,7 +34,7 @@ import sys
 import tempfile
 import time
 
-from _common import finish, stats
+from _common import bytecode_as_installed, finish, stats
 
 IMPORTS = ("import sstopt.cli, sstopt.config.loader, sstopt.solvers.driver, "
            "sstopt.solvers.direct, sstopt.solvers.indirect, sstopt.report.export, "
@@ -104,6 +104,7 @@ def _importtime(env: dict) -> dict:
 
 
 def main() -> None:
+    bytecode_as_installed()                          # as installed: .pyc files written
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--json", help="write the figures to this file")
@@ -113,7 +114,6 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bench_process_") as cache:
         base = {**os.environ, "SSTOPT_CACHE_DIR": cache,
                 "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS", "1")}
-        base.pop("PYTHONDONTWRITEBYTECODE", None)     # as installed: .pyc files written
         off = {**base, "SSTOPT_COMPILE": "off"}
         cached = {**base, "SSTOPT_COMPILE": "cached"}
         _solve({**base, "SSTOPT_COMPILE": "sync"})            # fill the cache
