@@ -304,9 +304,7 @@ def enqueue(queue: Path, lock: Path, key: str, serialized: str, worker: str) -> 
         queue.mkdir(parents=True, exist_ok=True)
         job = queue / f"{key}.casadi"
         if not job.exists():
-            tmp = queue / f".{key}.{os.getpid()}.tmp"
-            tmp.write_text(serialized)
-            os.replace(tmp, job)
+            atomic_write_text(job, serialized)
         if lock.exists() and time.time() - lock.stat().st_mtime < STALE_LOCK_S:
             return True
         lock.unlink(missing_ok=True)
