@@ -134,10 +134,13 @@ class _FakeClient:
     def __init__(self, counts):
         self.counts = list(counts)
 
-    def nthreads(self):
+    def nthreads(self, callback_timeout=None):
+        assert callback_timeout is not None       # every poll is bounded (POLL_TIMEOUT_S)
         n = self.counts.pop(0) if len(self.counts) > 1 else self.counts[0]
         if n is None:
             raise OSError("scheduler gone")
+        if n == "hung":
+            raise TimeoutError("no answer")       # what Client.sync raises at the timeout
         return {f"w{i}": 1 for i in range(n)}
 
 
@@ -165,3 +168,57 @@ def test_a_lost_scheduler_counts_as_no_worker():
     time.sleep(0.02)
     with pytest.raises(ClusterLost):
         lost.check()
+
+
+def test_a_scheduler_that_does_not_answer_counts_as_no_worker():
+    hung = WorkerWatch(_FakeClient([2, "hung"]), timeout_s=0.01, every_s=0.0)
+    hung.check()
+    hung.check()                          # no answer within POLL_TIMEOUT_S: the clock starts
+    time.sleep(0.02)
+    with pytest.raises(ClusterLost):
+        hung.check()
+
+
+def test_a_real_client_poll_is_bounded():
+    """Client.nthreads passes callback_timeout to Client.sync (a timeout, not a remote kwarg)."""
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None,
+                      scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"}
+                      ) as cluster, Client(cluster) as client:
+        assert WorkerWatch(client).workers() == 1
+
+
+class _LateFuture:
+    """A finished future whose result takes ``waits`` timed-out waits to arrive (None: never)."""
+
+    def __init__(self, waits):
+        self.waits, self.timeouts = waits, []
+
+    def result(self, timeout=None):
+        assert timeout is not None               # never an unbounded wait
+        self.timeouts.append(timeout)
+        if self.waits is None or len(self.timeouts) <= self.waits:
+            raise TimeoutError
+        return "data"
+
+
+def test_a_result_that_is_late_arrives_while_workers_remain(monkeypatch):
+    from sstopt.studies.sweep import runner
+
+    monkeypatch.setattr(runner, "RESULT_POLL_S", 0.001)
+    fut = _LateFuture(waits=3)
+    watch = WorkerWatch(_FakeClient([2]), timeout_s=0.01, every_s=0.0)
+    assert runner._result(fut, watch) == "data"
+    assert fut.timeouts == [0.001, 0.002, 0.004, 0.008]          # each wait twice as long
+
+
+def test_a_result_whose_worker_died_with_no_worker_left_ends_the_run(monkeypatch):
+    """The race of the lost-workers test: the task finished, its worker died before the fetch."""
+    from sstopt.studies.sweep import runner
+
+    monkeypatch.setattr(runner, "RESULT_POLL_S", 0.005)
+    watch = WorkerWatch(_FakeClient([0]), timeout_s=0.01, every_s=0.0)
+    with pytest.raises(ClusterLost, match="no worker"):
+        runner._result(_LateFuture(waits=None), watch)

@@ -5,6 +5,7 @@ three ways; every way must give every case exactly once and the same
 W(tf)/W0 to solver tolerance.
 """
 
+import contextlib
 import json
 import os
 import signal
@@ -374,7 +375,16 @@ def test_every_worker_lost_stops_with_a_message(sweep_file, tmp_path, external_c
     monkeypatch.setenv("SSTOPT_WORKER_LOSS_TIMEOUT_S", "3")
     db = tmp_path / "lost.db"
 
+    failed = []
+
     def killer():
+        try:
+            kill_after_first_optimum()
+        except BaseException as exc:  # noqa: BLE001 - reported by the test below
+            failed.append(exc)
+            raise
+
+    def kill_after_first_optimum():
         deadline = time.time() + 120
         while time.time() < deadline:
             if db.exists():
@@ -385,11 +395,15 @@ def test_every_worker_lost_stops_with_a_message(sweep_file, tmp_path, external_c
                 except sqlite3.Error:
                     pass
             time.sleep(0.1)
+        # the worker processes are listed first, then their parents (the nannies, which
+        # would restart them) are killed before them; a process already gone is skipped
         workers = procs[1:]
-        for k in _descendants(workers):
-            k.kill()
+        kids = _descendants(workers)
         for p in workers:
             p.kill()
+        for k in kids:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                k.kill()
 
     t = threading.Thread(target=killer, daemon=True)
     t.start()
@@ -397,6 +411,7 @@ def test_every_worker_lost_stops_with_a_message(sweep_file, tmp_path, external_c
                "--quiet"])
     t.join(10)
     err = capsys.readouterr().err
+    assert not failed and not t.is_alive(), failed
     assert rc == 1, err
     assert "no worker for 3 s" in err and "rerun the same command to resume" in err
     assert "Traceback" not in err

@@ -21,9 +21,9 @@ from urllib.parse import urlsplit
 
 from .spec import SweepError
 
-__all__ = ["CONNECT_TIMEOUT_S", "SCHEDULER_SCHEMES", "WORKER_LOSS_TIMEOUT_S", "ClusterLost",
-           "WorkerWatch", "check_scheduler_address", "connect_scheduler", "connect_timeout_s",
-           "worker_loss_timeout_s"]
+__all__ = ["CONNECT_TIMEOUT_S", "POLL_TIMEOUT_S", "SCHEDULER_SCHEMES", "WORKER_LOSS_TIMEOUT_S",
+           "ClusterLost", "WorkerWatch", "check_scheduler_address", "connect_scheduler",
+           "connect_timeout_s", "worker_loss_timeout_s", "worker_threads"]
 
 #: Seconds allowed for the TCP connection plus the Dask handshake with a scheduler.
 CONNECT_TIMEOUT_S = 10.0
@@ -31,6 +31,12 @@ CONNECT_TIMEOUT_S = 10.0
 #: Default seconds a running sweep waits without any worker before it stops
 #: (``SSTOPT_WORKER_LOSS_TIMEOUT_S`` overrides it).
 WORKER_LOSS_TIMEOUT_S = 60.0
+
+#: Seconds one poll of the scheduler's worker count may take (:class:`WorkerWatch`).  A
+#: scheduler that does not answer within it counts as one with no worker, so that a hung
+#: scheduler ends the run through :class:`ClusterLost` instead of blocking the driver
+#: (``Client.nthreads`` has no timeout of its own).
+POLL_TIMEOUT_S = 5.0
 
 #: Schemes of the Dask communication layer.
 SCHEDULER_SCHEMES = ("tcp", "tls", "ucx", "inproc", "ws", "wss")
@@ -129,6 +135,17 @@ def worker_loss_timeout_s() -> float:
     return _env_seconds("SSTOPT_WORKER_LOSS_TIMEOUT_S", WORKER_LOSS_TIMEOUT_S)
 
 
+def worker_threads(client: Any) -> int:
+    """Worker threads the scheduler of ``client`` knows now; 0 when it cannot be asked.
+
+    The question is given :data:`POLL_TIMEOUT_S`; no answer within it counts as 0.
+    """
+    try:
+        return sum(client.nthreads(callback_timeout=POLL_TIMEOUT_S).values())
+    except Exception:  # noqa: BLE001 - a lost or hung scheduler counts as no worker
+        return 0
+
+
 class WorkerWatch:
     """Polls the cluster's worker count; :meth:`check` raises ClusterLost after a long loss."""
 
@@ -140,11 +157,8 @@ class WorkerWatch:
         self._since: float | None = None
 
     def workers(self) -> int:
-        """Worker threads the scheduler knows now (0 when it cannot be asked)."""
-        try:
-            return sum(self.client.nthreads().values())
-        except Exception:  # noqa: BLE001 - a lost scheduler counts as no worker
-            return 0
+        """Worker threads the scheduler knows now (:func:`worker_threads`)."""
+        return worker_threads(self.client)
 
     def check(self) -> None:
         """Raise :class:`ClusterLost` when there has been no worker for ``timeout_s``."""

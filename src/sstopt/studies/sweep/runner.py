@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from ...problem.ocp import InitialGuess
-from .cluster import ClusterLost, WorkerWatch, connect_scheduler
+from .cluster import ClusterLost, WorkerWatch, connect_scheduler, worker_threads
 from .spec import SweepError, SweepSpec
 from .store import SweepStore, decode_trajectory, encode_trajectory, worker_label
 
@@ -592,10 +592,8 @@ def run_sweep(spec: SweepSpec, db: str | os.PathLike[str], *, workers: int | Non
 
 
 def _nthreads(client: Any) -> int:
-    try:
-        return max(1, sum(client.nthreads().values()))
-    except Exception:  # noqa: BLE001
-        return 1
+    """Worker threads to keep busy: those the scheduler knows, at least 1."""
+    return max(1, worker_threads(client))
 
 
 def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress: bool,
@@ -673,7 +671,9 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
         for fut in completed():
             members = inflight.pop(fut)
             try:
-                results = fut.result()
+                results = _result(fut, watch)
+            except ClusterLost:
+                raise
             except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: retried next run
                 results = [{"status": "error", "message": f"{type(exc).__name__}: {exc}"}
                            for _ in members]
@@ -713,6 +713,33 @@ def _drive(spec: SweepSpec, store: SweepStore, client: Any, mode: str, progress:
     run.counts = store.counts(sid)
     run.wall_s = t_end - t_start
     return run
+
+
+#: Seconds the first wait for a finished task's result may take before the cluster is
+#: checked (:func:`_result`); each further wait is twice as long, up to
+#: :data:`RESULT_POLL_MAX_S`, so that a large result on a slow network still arrives.
+RESULT_POLL_S = 1.0
+RESULT_POLL_MAX_S = 60.0
+
+
+def _result(fut: Any, watch: WorkerWatch) -> Any:
+    """The result of a finished future, or :class:`ClusterLost` when it cannot come.
+
+    A task that has finished may still have its result only on the worker that ran it;
+    when that worker dies before the result is fetched, the scheduler computes the task
+    again, and with no worker left ``fut.result()`` would wait forever (seen in
+    tests/studies/sweep/test_sweep_run.py's lost-workers test: the workers were killed
+    between a task's end and the fetch).  So the wait is cut into
+    pieces (:data:`RESULT_POLL_S`, doubling), with the worker watch
+    (:class:`~.cluster.WorkerWatch`) in between.
+    """
+    timeout = RESULT_POLL_S
+    while True:
+        try:
+            return fut.result(timeout=timeout)
+        except TimeoutError:     # distributed's TimeoutError is the built-in one
+            watch.check()
+            timeout = min(2.0 * timeout, RESULT_POLL_MAX_S)
 
 
 def _wait_for_result(ac: Any, timeout: float) -> None:
