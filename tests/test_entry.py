@@ -88,3 +88,35 @@ def test_the_program_freezes_the_collector_before_it_exits_a_caller_keeps_it():
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "0.1.0" in proc.stdout                   # the output is complete
     assert proc.stdout.strip().endswith("FROZEN True")
+
+
+THREADS = r"""
+import os, sys
+sys.argv = ["sstopt", "--version"]
+from sstopt._entry import THREAD_DEFAULTS, main
+main()
+print(" ".join(f"{k}={os.environ.get(k)}" for k in sorted(THREAD_DEFAULTS)))
+"""
+
+
+@pytest.mark.parametrize("user", [None, "2"])
+def test_the_program_runs_single_threaded_blas_unless_the_user_says_otherwise(user):
+    """THREAD_DEFAULTS fill what the environment leaves unset; a set value is kept."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    if user is not None:
+        env["OMP_NUM_THREADS"] = user
+    proc = subprocess.run([sys.executable, "-c", THREADS], capture_output=True, text=True,
+                          timeout=120, env=env)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    omp = user or "1"
+    assert proc.stdout.splitlines()[-1] == (f"MKL_NUM_THREADS=1 OMP_NUM_THREADS={omp} "
+                                            f"OPENBLAS_NUM_THREADS=1")
+
+
+def test_a_caller_in_python_keeps_its_environment(monkeypatch, capsys):
+    from sstopt._entry import main
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    assert main(["--version"]) == 0
+    assert "OPENBLAS_NUM_THREADS" not in os.environ
