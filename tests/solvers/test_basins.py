@@ -98,11 +98,16 @@ def test_design_2_warm_start_keeps_the_better_optimum(screened_baseline):
         _check_basin_record(warm, cold)
     else:
         # With refinement levels started from the interpolated previous level
-        # (sstopt.solvers.interpolate), the warm start chases the worse basin (its final
-        # time on a cap lifted to 2040 s, 15 levels up to 62 intervals) without
-        # converging, and the cold start it falls back to answers: the log shows both.
-        stages = [e["stage"] for e in warm.info["log"]]
+        # (sstopt.solvers.interpolate), the warm start chases the worse basin, its final
+        # time on a cap lifted 510 -> 1020 -> 2041 s; it gives way when the cap would go
+        # beyond twice the first (sstopt.solvers.direct.WARM_CAP_LIFTS; before, it went on
+        # for 16 levels up to 62 intervals), and the cold start it falls back to answers.
+        log = warm.info["log"]
+        stages = [e["stage"] for e in log]
         assert stages[0] == "warm" and any(st.startswith("screen") for st in stages)
+        first = next(k for k, st in enumerate(stages) if st.startswith("screen"))
+        caps = [e["tf_cap"] for e in log[:first]]
+        assert max(caps) <= 2.0 * caps[0] * (1 + 1e-9)      # never solved beyond one lift
 
 
 def test_a_small_step_is_no_basin_jump(baseline_solution):

@@ -254,6 +254,51 @@ def test_brachistochrone_through_the_same_interface():
     np.testing.assert_allclose(H, -1.0, atol=5e-3)
 
 
+def _slower_brachistochrone(factor, guess_tf):
+    """The brachistochrone with gravity / factor**2 (a flight factor times longer), whose
+    tf_guess is ``guess_tf``: only the caps, not the problem's own guess, know the way."""
+    from sstopt.problem.brachistochrone import brachistochrone_problem
+
+    p = brachistochrone_problem(g=9.80665 / factor**2)
+    return dataclasses.replace(p, tf_guess=guess_tf)
+
+
+@pytest.fixture(scope="module")
+def brachistochrone_solution():
+    from sstopt.problem.brachistochrone import brachistochrone_problem
+
+    return DirectCollocation().solve(brachistochrone_problem())
+
+
+def test_a_cap_that_makes_the_nlp_infeasible_is_lifted_not_reported(brachistochrone_solution):
+    """A flight 3x longer than the guess's: infeasible under the first cap (1.6x), not in truth."""
+    base = brachistochrone_solution
+    p = _slower_brachistochrone(3.0, base.tf)
+    s = DirectCollocation().solve(p, guess=base, cold_fallback=False)
+    assert s.status == "optimal", s.message
+    assert s.tf == pytest.approx(p.meta["analytic_tf"], rel=1e-8)
+    warm = [e for e in s.info["log"] if e["stage"] == "warm"]
+    assert warm[0]["status"] == "Infeasible_Problem_Detected"
+    assert warm[1]["tf_cap"] == pytest.approx(2.0 * warm[0]["tf_cap"])
+
+
+def test_a_warm_start_that_outgrows_its_cap_twice_gives_way(brachistochrone_solution):
+    """A flight 5x longer than the guess's needs the cap lifted twice (WARM_CAP_LIFTS = 1)."""
+    from sstopt.solvers.direct import WARM_CAP_LIFTS
+
+    assert WARM_CAP_LIFTS == 1
+    base = brachistochrone_solution
+    p = _slower_brachistochrone(5.0, base.tf)
+    alone = DirectCollocation().solve(p, guess=base, cold_fallback=False)
+    assert alone.status == "not_converged"
+    assert "left the guess's neighbourhood" in alone.message
+    assert [e["stage"] for e in alone.info["log"]] == ["warm"] * 2     # caps 1.6x, 3.2x
+    s = DirectCollocation().solve(p, guess=base)                      # the cold start answers
+    assert s.status == "optimal", s.message
+    assert s.tf == pytest.approx(p.meta["analytic_tf"], rel=1e-8)
+    assert any(e["stage"].startswith("screen") for e in s.info["log"])
+
+
 def test_poor_candidates_are_not_called_optimal():
     """A solve that cannot refine its mesh far enough reports not_converged."""
     import dataclasses

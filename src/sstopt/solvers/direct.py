@@ -69,6 +69,16 @@ NLP_POINTS = "nlp_points"
 #: instead of 3 and 5, and chains of warm starts climbed to finer meshes).
 NLP_MESHES = "nlp_meshes"
 
+#: How many times a warm start may lift its final-time cap (``coarse_tf_cap`` times the
+#: guess's duration, doubled whenever the optimum sits on it) before it gives up: an
+#: optimum beyond ``2**WARM_CAP_LIFTS`` times that cap is not near the guess, and the
+#: cold start (or, in a walk, a shorter step) is the way there.  Measured on
+#: tests/solvers/test_basins.py's design 2 warm-started from the baseline: the warm start
+#: chased a worse basin through 16 mesh levels while its cap went 510 -> 1020 -> 2041 s
+#: (the optimum, found by the cold start it then fell back to, has tf = 274 s): 3.9 s of
+#: CPU against 0.3 s for the cold start alone; it now gives way after 9 levels, 1.5 s.
+WARM_CAP_LIFTS = 1
+
 __all__ = ["DirectCollocation", "DirectOptions", "IPOPT_INFEASIBLE", "linear_guess"]
 
 
@@ -233,14 +243,48 @@ class DirectCollocation:
             if start is not None and start.degree == o.degree:
                 mesh = start
         cap = _cap(problem, o.coarse_tf_cap * max(problem.tf_guess, float(g.t[-1])))
-        lv, cap = self._solve_level(problem, g, mesh, cap, log, "warm", points or {})
+        cap_limit = None if cap is None else cap * 2.0**WARM_CAP_LIFTS
+        lv, cap = self._solve_level(problem, g, mesh, cap, log, "warm", points or {},
+                                    cap_limit=cap_limit)
+        if _beyond(cap, cap_limit):
+            return self._left_neighbourhood(problem, lv, cap, cap_limit)
         if not lv.res.success:
             return self._failed(problem, lv)
-        return self._refine(problem, [lv], cap, log, points or {})
+        return self._refine(problem, [lv], cap, log, points or {}, cap_limit=cap_limit)
+
+    def _left_neighbourhood(self, problem, lv: _Level, cap: float, cap_limit: float
+                            ) -> Solution:
+        """A warm start whose final time outgrew :data:`WARM_CAP_LIFTS`: not converged.
+
+        ``lv`` is the last level solved, under half of ``cap`` (the cap it would need).
+        """
+        sol = self._failed(problem, lv)
+        sol.status = Status.NOT_CONVERGED      # under a cap: no proof of anything
+        first = cap_limit / 2.0**WARM_CAP_LIFTS
+        if lv.res.success:
+            tf = float(lv.tr.unpack(lv.res.w)[0])
+            where = f"ran onto its cap of {cap / 2.0:.4g} s (tf {tf:.4g} s)"
+        else:
+            where = f"made the NLP infeasible under its cap of {cap / 2.0:.4g} s"
+        sol.message = (f"The warm start left the guess's neighbourhood: its final time "
+                       f"{where}, and a longer flight would need more than "
+                       f"{2.0**WARM_CAP_LIFTS:g} times its first cap of {first:.4g} s "
+                       f"(coarse_tf_cap times the longer of the guess's duration and "
+                       f"tf_guess); start cold (the default fallback) or from a nearer "
+                       f"solution.")
+        sol.checks["warm_start_cap_s"] = cap
+        return sol
 
     def _solve_level(self, problem, g, mesh, cap, log, label, points=None,
-                     tol=None, previous=None) -> tuple[_Level, float | None]:
+                     tol=None, previous=None, cap_limit=None) -> tuple[_Level, float | None]:
         """Solve on one mesh; lift the final-time cap while the answer sits on it.
+
+        Under a final-time cap, an optimum on the cap, or an NLP that IPOPT finds
+        infeasible with the final time on the cap (the flight needs longer than the cap
+        allows: no proof that the problem is infeasible), lifts the cap twofold and solves
+        again; a lift beyond
+        ``cap_limit`` (a warm start's, :data:`WARM_CAP_LIFTS`) returns the level at once
+        with that cap (:func:`_beyond` tells).
 
         IPOPT starts "primal-dual" from the points of :meth:`_starts`, in turn: with
         ``previous``, a solved level ``(tr, res)`` of another mesh, that level's optimum
@@ -281,12 +325,28 @@ class DirectCollocation:
                 log.append(_entry(label, mesh, res, build, pr, "cold", tol or o.nlp_tol))
             key, tr = tr.key, tr.solved(res.w)
             lv = _Level(tr, res, key=key, mesh=mesh)
-            if not res.success or cap is None or cap >= problem.tf_upper:
+            if cap is None or cap >= problem.tf_upper:
                 return lv, cap
-            if tr.unpack(res.w)[0] < cap * (1.0 - 1e-6):
+            on_cap = tr.unpack(res.w)[0] >= cap * (1.0 - 1e-6)
+            if not res.success:
+                if res.return_status not in IPOPT_INFEASIBLE or not on_cap:
+                    return lv, cap
+                # Infeasible with the final time on the cap: the flight needs longer than
+                # the cap allows (a slower vehicle than its guess), which proves nothing
+                # about the problem (an infeasible mission ends IPOPT's restoration far
+                # below the cap: 18 and 112 s under 400 s for a 1000 BTU/ft^2 heat limit).
+                # Lift the cap, from the same start.
+                cap = min(2.0 * cap, problem.tf_upper)
+                if _beyond(cap, cap_limit):
+                    return lv, cap
+                points, previous = None, None
+                continue
+            if not on_cap:
                 return lv, cap
             # On the cap: not an optimum of the free-time problem.  Lift it.
             cap = min(2.0 * cap, problem.tf_upper)
+            if _beyond(cap, cap_limit):
+                return lv, cap
             g, points, previous = _guess_from(tr, res), None, None
 
     @staticmethod
@@ -309,7 +369,8 @@ class DirectCollocation:
         if point is not None:
             yield "primal-dual", point
 
-    def _refine(self, problem, levels: list[_Level], cap, log, points=None) -> Solution:
+    def _refine(self, problem, levels: list[_Level], cap, log, points=None,
+                cap_limit: float | None = None) -> Solution:
         """Refine the mesh where the error estimate asks, with knots on the switches.
 
         Stops when every interval's estimated error is within the tolerance
@@ -317,7 +378,8 @@ class DirectCollocation:
         from the previous mesh and the re-simulation agrees; when it does not
         (local errors add up over a long flight), the tolerance is divided
         by ten and refinement goes on (at most ``resim_retries`` times).
-        The node guard (``max_nodes``) and ``max_refinements`` stop it too.
+        The node guard (``max_nodes``) and ``max_refinements`` stop it too, and for a warm
+        start a final-time cap lifted beyond ``cap_limit`` (:data:`WARM_CAP_LIFTS`).
         """
         o = self.options
         cert = CertificateOptions(tol=o.certificate_tol)
@@ -353,7 +415,9 @@ class DirectCollocation:
             # a level accurate enough starts the next one primal-dual (INTERPOLATE_MAX_ERROR)
             previous = (a.tr, lv.res) if a.error.worst <= INTERPOLATE_MAX_ERROR else None
             nxt, cap = self._solve_level(problem, g, mesh, cap, log, "refine", points,
-                                         previous=previous)
+                                         previous=previous, cap_limit=cap_limit)
+            if _beyond(cap, cap_limit):
+                return self._left_neighbourhood(problem, nxt, cap, cap_limit)
             if not nxt.res.success:
                 stop = (f"IPOPT stopped with {nxt.res.return_status} on the refined mesh of "
                         f"{mesh.intervals} intervals")
@@ -440,6 +504,11 @@ def _entry(label: str, mesh: RadauMesh, res: NLPResult, build: float, pr, start:
     return {"stage": label, "intervals": mesh.intervals, "status": res.return_status,
             "iterations": res.iterations, "objective": res.objective, "build_s": build,
             "solve_s": res.solve_s, "tf_cap": pr.tf_upper, "start": start, "tol": tol}
+
+
+def _beyond(cap: float | None, cap_limit: float | None) -> bool:
+    """True when a final-time cap has been lifted past ``cap_limit`` (None: no limit)."""
+    return cap is not None and cap_limit is not None and cap > cap_limit * (1.0 + 1e-12)
 
 
 def _cap(problem: OptimalControlProblem, cap: float) -> float | None:
