@@ -180,6 +180,37 @@ def external_cluster(tmp_path):
         _stop(procs)
 
 
+def test_a_result_lost_with_its_workers_ends_the_wait(external_cluster):
+    """The race that hung CI: a task finished, its worker died before the result was fetched.
+
+    ``Future.result()`` then waits for a recomputation that no worker can do;
+    :func:`sstopt.studies.sweep.runner._result` ends the wait with ClusterLost.
+    """
+    from distributed import Client
+
+    from sstopt.studies.sweep.cluster import ClusterLost, WorkerWatch
+    from sstopt.studies.sweep.runner import _result
+
+    address, procs = external_cluster
+    with Client(address, timeout="30s") as client:
+        fut = client.submit(sum, [1, 2], pure=False)
+        deadline = time.time() + 60
+        while fut.status != "finished":
+            assert time.time() < deadline, "the task did not finish"
+            time.sleep(0.02)
+        workers = procs[1:]
+        kids = _descendants(workers)
+        for p in workers:                # nannies first, so that none restarts a worker
+            p.kill()
+        for k in kids:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                k.kill()
+        t0 = time.time()
+        with pytest.raises(ClusterLost):
+            _result(fut, WorkerWatch(client, timeout_s=1.0, every_s=0.0))
+        assert time.time() - t0 < 30
+
+
 def test_sweep_on_an_existing_scheduler(reference, sweep_file, tmp_path, external_cluster,
                                         capsys):
     address, procs = external_cluster
