@@ -282,6 +282,22 @@ def test_a_cap_that_makes_the_nlp_infeasible_is_lifted_not_reported(brachistochr
     assert warm[1]["tf_cap"] == pytest.approx(2.0 * warm[0]["tf_cap"])
 
 
+def test_a_cold_start_whose_guess_is_too_short_is_not_called_infeasible():
+    """tf_guess and the problem's own guess 3x too short: every capped screen is infeasible.
+
+    Before the lift on an infeasible capped NLP, this feasible problem was reported
+    ``infeasible`` ("No trajectory satisfies the constraints").
+    """
+    from sstopt.problem.brachistochrone import brachistochrone_problem
+
+    fast = brachistochrone_problem()
+    p = dataclasses.replace(_slower_brachistochrone(3.0, fast.tf_guess),
+                            initial_guess=fast.initial_guess)
+    s = DirectCollocation().solve(p)
+    assert s.status == "optimal", s.message
+    assert s.tf == pytest.approx(p.meta["analytic_tf"], rel=1e-8)
+
+
 def test_a_warm_start_that_outgrows_its_cap_twice_gives_way(brachistochrone_solution):
     """A flight 5x longer than the guess's needs the cap lifted twice (WARM_CAP_LIFTS = 1)."""
     from sstopt.solvers.direct import WARM_CAP_LIFTS
