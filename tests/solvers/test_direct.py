@@ -232,6 +232,21 @@ def test_too_small_heat_load_is_infeasible():
     assert "unreachable" in s.message or "No trajectory" in s.message
 
 
+def test_an_unconverged_heat_limited_solve_names_the_limit_as_a_cause():
+    """1.36e5 BTU/ft^2 is below the baseline's least heat load (1.55e5): IPOPT cannot
+    prove it and stops at its iteration limit; the message says what to check."""
+    s = solve(load_case("baseline", ["mission.heat_load_max_BTU_ft2=1.36e5",
+                                     "solver.max_iter=40"]))
+    assert s.status == "not_converged"
+    assert "raise solver.max_iter" in s.message
+    assert "heat-load limit of 1.36e+05 BTU/ft^2 may also be below" in s.message
+    assert "--objective min-heat-load" in s.message
+    assert ascent_problem(load_case("baseline")).failure_hint is None
+    assert ascent_problem(load_case("baseline", ["mission.heat_load_max_BTU_ft2=2e5",
+                                                 'mission.objective="min-heat-load"'])
+                          ).failure_hint is None
+
+
 def test_too_weak_engine_is_refused_with_the_reason():
     s = solve(load_case("baseline", ["vehicle.propulsion.C1=0.01"]))
     assert s.status == "infeasible"

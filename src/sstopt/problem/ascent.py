@@ -145,7 +145,23 @@ def ascent_problem(case: Case) -> OptimalControlProblem:
         recipe=(ascent_problem, (case,)),
         check_reachable=lambda: check_reachable(case),
         basin_states=("Q",),
+        failure_hint=_failure_hint(case),
     )
+
+
+def _failure_hint(case: Case) -> str | None:
+    """What an unconverged solve may mean besides IPOPT's own trouble (``failure_hint``).
+
+    A heat-load limit below the least this vehicle can fly has no trajectory, but IPOPT
+    rarely proves it: it runs to its iteration limit (the baseline at 1.36e5 BTU/ft^2,
+    whose least heat load is 1.55e5: 1000 iterations on each of three screens).
+    """
+    lim = case.mission.heat_load_max_BTU_ft2
+    if lim is None or case.mission.objective == "min-heat-load":
+        return None
+    return (f"The heat-load limit of {lim:.4g} BTU/ft^2 may also be below the least this "
+            f"vehicle can fly: `sstopt solve --objective min-heat-load` (same case, no "
+            f"limit) finds that least heat load.")
 
 
 def state_box(case: Case) -> tuple[list[float], list[float]]:

@@ -211,6 +211,11 @@ class OptimalControlProblem:
         States whose final values tell distinct local optima apart (with
         ``tf``): a warm start whose answer moves them far from the start's is
         checked against a cold start (:mod:`sstopt.solvers.basins`).
+    failure_hint : str or None
+        A sentence the direct solver adds to its message when IPOPT stops without
+        converging (its iteration limit, a restoration failure): what else, in this
+        problem's own terms, may make it fail (e.g. the ascent's heat-load limit below the
+        least the vehicle can fly, which IPOPT cannot prove).  None: nothing is added.
     """
 
     name: str
@@ -263,6 +268,7 @@ class OptimalControlProblem:
     recipe: tuple[Callable[..., Any], tuple] | None = None
     check_reachable: Callable[[], None] | None = None
     basin_states: tuple[str, ...] = ()
+    failure_hint: str | None = None
 
     def __post_init__(self) -> None:
         _normalise(self)

@@ -494,6 +494,8 @@ class DirectCollocation:
             sol.message = (f"IPOPT stopped with {res.return_status} on {tr.mesh.intervals} "
                            f"intervals after {res.iterations} iterations; try a warm start from "
                            f"a neighbouring solution or raise solver.max_iter.")
+            if problem.failure_hint:
+                sol.message += f" {problem.failure_hint}"
         sol.checks["nlp_status"] = res.return_status
         return sol
 
