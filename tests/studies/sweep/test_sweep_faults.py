@@ -222,3 +222,39 @@ def test_a_result_whose_worker_died_with_no_worker_left_ends_the_run(monkeypatch
     watch = WorkerWatch(_FakeClient([0]), timeout_s=0.01, every_s=0.0)
     with pytest.raises(ClusterLost, match="no worker"):
         runner._result(_LateFuture(waits=None), watch)
+
+
+def test_a_task_that_raised_timeouterror_is_an_error_not_a_wait():
+    """A task's own TimeoutError (status "error") is the result, raised at once."""
+    from sstopt.studies.sweep import runner
+
+    class Raised(_LateFuture):
+        status = "error"
+
+    fut = Raised(waits=None)
+    with pytest.raises(TimeoutError):
+        runner._result(fut, WorkerWatch(_FakeClient([2]), timeout_s=60.0, every_s=0.0))
+    assert len(fut.timeouts) == 1
+
+
+def test_an_abandoned_gather_is_not_logged_after_the_run(monkeypatch):
+    """A timed-out wait leaves distributed's gather task to end in AllExit; asyncio's
+    "never retrieved" report of it is dropped (it printed a traceback after the one line)."""
+    import logging
+
+    from distributed.client import AllExit
+
+    from sstopt.studies.sweep import runner
+
+    monkeypatch.setattr(runner, "RESULT_POLL_S", 0.001)
+    runner._result(_LateFuture(waits=1), WorkerWatch(_FakeClient([2]), every_s=0.0))
+    asyncio_log = logging.getLogger("asyncio")
+    assert runner._GATHER_FILTER in asyncio_log.filters
+
+    def record(exc):
+        return logging.LogRecord("asyncio", logging.ERROR, __file__, 1,
+                                 "Task exception was never retrieved", None,
+                                 (type(exc), exc, None))
+
+    assert not asyncio_log.filter(record(AllExit()))
+    assert asyncio_log.filter(record(ValueError("a real error")))     # others still logged

@@ -7,6 +7,7 @@ W(tf)/W0 to solver tolerance.
 
 import contextlib
 import json
+import logging
 import os
 import signal
 import sqlite3
@@ -192,7 +193,13 @@ def test_a_result_lost_with_its_workers_ends_the_wait(external_cluster):
     from sstopt.studies.sweep.runner import _result
 
     address, procs = external_cluster
-    with Client(address, timeout="30s") as client:
+    # No log records from distributed's threads while its comms break: Python 3.11 formats
+    # a logged traceback with ast.parse, whose recursion guard is not thread-safe (a
+    # concurrent ast.parse in pytest raised "AST constructor recursion depth mismatch")
+    logging.disable(logging.CRITICAL)
+    with contextlib.ExitStack() as stack:
+        stack.callback(logging.disable, logging.NOTSET)
+        client = stack.enter_context(Client(address, timeout="30s"))
         fut = client.submit(sum, [1, 2], pure=False)
         deadline = time.time() + 60
         while fut.status != "finished":

@@ -722,6 +722,24 @@ RESULT_POLL_S = 1.0
 RESULT_POLL_MAX_S = 60.0
 
 
+class _CancelledGatherFilter(logging.Filter):
+    """Drops asyncio's "Task exception was never retrieved" for distributed's ``AllExit``.
+
+    A :func:`_result` wait that times out cancels the client's gather of the result; its
+    inner task then ends with ``AllExit`` (distributed's own signal that the gather was
+    abandoned), which nobody retrieves, and asyncio logs it with a traceback when the
+    task is collected: noise on stderr after the run's one line (and, formatted in the
+    event-loop thread while the main thread parses code, a Python 3.11 race in ``ast``).
+    """
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        return type(exc).__name__ != "AllExit"
+
+
+_GATHER_FILTER = _CancelledGatherFilter()
+
+
 def _result(fut: Any, watch: WorkerWatch) -> Any:
     """The result of a finished future, or :class:`ClusterLost` when it cannot come.
 
@@ -738,6 +756,9 @@ def _result(fut: Any, watch: WorkerWatch) -> Any:
         try:
             return fut.result(timeout=timeout)
         except TimeoutError:     # distributed's TimeoutError is the built-in one
+            if getattr(fut, "status", None) == "error":
+                raise            # the task's own TimeoutError, not the wait's
+            logging.getLogger("asyncio").addFilter(_GATHER_FILTER)   # once: a set
             watch.check()
             timeout = min(2.0 * timeout, RESULT_POLL_MAX_S)
 
