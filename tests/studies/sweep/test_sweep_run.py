@@ -193,9 +193,8 @@ def test_a_result_lost_with_its_workers_ends_the_wait(external_cluster):
     from sstopt.studies.sweep.runner import _result
 
     address, procs = external_cluster
-    # No log records from distributed's threads while its comms break: Python 3.11 formats
-    # a logged traceback with ast.parse, whose recursion guard is not thread-safe (a
-    # concurrent ast.parse in pytest raised "AST constructor recursion depth mismatch")
+    # distributed logs its broken comms while the workers die ("Couldn't gather 1 keys,
+    # rescheduling", tracebacks): expected here, so not shown
     logging.disable(logging.CRITICAL)
     with contextlib.ExitStack() as stack:
         stack.callback(logging.disable, logging.NOTSET)
