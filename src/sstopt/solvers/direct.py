@@ -256,16 +256,18 @@ class DirectCollocation:
                             ) -> Solution:
         """A warm start whose final time outgrew :data:`WARM_CAP_LIFTS`: not converged.
 
-        ``lv`` is the last level solved, under half of ``cap`` (the cap it would need).
+        ``lv`` is the last level solved, under the cap its NLP states; ``cap`` is the one
+        it would need next.
         """
         sol = self._failed(problem, lv)
         sol.status = Status.NOT_CONVERGED      # under a cap: no proof of anything
         first = cap_limit / 2.0**WARM_CAP_LIFTS
+        ran = lv.tr.problem.tf_upper
         if lv.res.success:
             tf = float(lv.tr.unpack(lv.res.w)[0])
-            where = f"ran onto its cap of {cap / 2.0:.4g} s (tf {tf:.4g} s)"
+            where = f"ran onto its cap of {ran:.4g} s (tf {tf:.4g} s)"
         else:
-            where = f"made the NLP infeasible under its cap of {cap / 2.0:.4g} s"
+            where = f"made the NLP infeasible under its cap of {ran:.4g} s"
         sol.message = (f"The warm start left the guess's neighbourhood: its final time "
                        f"{where}, and a longer flight would need more than "
                        f"{2.0**WARM_CAP_LIFTS:g} times its first cap of {first:.4g} s "
@@ -327,27 +329,20 @@ class DirectCollocation:
             lv = _Level(tr, res, key=key, mesh=mesh)
             if cap is None or cap >= problem.tf_upper:
                 return lv, cap
-            on_cap = tr.unpack(res.w)[0] >= cap * (1.0 - 1e-6)
-            if not res.success:
-                if res.return_status not in IPOPT_INFEASIBLE or not on_cap:
-                    return lv, cap
-                # Infeasible with the final time on the cap: the flight needs longer than
-                # the cap allows (a slower vehicle than its guess), which proves nothing
-                # about the problem (an infeasible mission ends IPOPT's restoration far
-                # below the cap: 18 and 112 s under 400 s for a 1000 BTU/ft^2 heat limit).
-                # Lift the cap, from the same start.
-                cap = min(2.0 * cap, problem.tf_upper)
-                if _beyond(cap, cap_limit):
-                    return lv, cap
-                points, previous = None, None
-                continue
-            if not on_cap:
+            # On the cap, an optimum is not one of the free-time problem, and an infeasible
+            # NLP proves nothing about the problem: the flight needs longer than the cap
+            # allows (a slower vehicle than its guess).  An infeasible mission ends IPOPT's
+            # restoration far below the cap instead (18 and 112 s under 400 s for a
+            # 1000 BTU/ft^2 heat limit), and another failure is no matter of the cap.
+            if tr.unpack(res.w)[0] < cap * (1.0 - 1e-6) or not (
+                    res.success or res.return_status in IPOPT_INFEASIBLE):
                 return lv, cap
-            # On the cap: not an optimum of the free-time problem.  Lift it.
-            cap = min(2.0 * cap, problem.tf_upper)
+            cap = min(2.0 * cap, problem.tf_upper)      # lift it
             if _beyond(cap, cap_limit):
                 return lv, cap
-            g, points, previous = _guess_from(tr, res), None, None
+            if res.success:                              # else again from the same start
+                g = _guess_from(tr, res)
+            points, previous = None, None
 
     @staticmethod
     def _starts(tr, points, previous):
