@@ -102,8 +102,11 @@ print(" ".join(f"{k}={os.environ.get(k)}" for k in sorted(THREAD_DEFAULTS)))
 @pytest.mark.parametrize("user", [None, "2"])
 def test_the_program_runs_single_threaded_blas_unless_the_user_says_otherwise(user):
     """THREAD_DEFAULTS fill what the environment leaves unset; a set value is kept."""
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    from sstopt._entry import THREAD_DEFAULTS
+
+    assert set(THREAD_DEFAULTS) == {"OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                                    "MKL_NUM_THREADS"}
+    env = {k: v for k, v in os.environ.items() if k not in THREAD_DEFAULTS}
     if user is not None:
         env["OMP_NUM_THREADS"] = user
     proc = subprocess.run([sys.executable, "-c", THREADS], capture_output=True, text=True,

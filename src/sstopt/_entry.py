@@ -40,11 +40,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     The signal handlers are installed before the command line is imported and
     restored on return, so that a caller in Python keeps its own handling.
 
-    Without ``argv`` (the program) the BLAS and OpenMP thread counts the environment
-    leaves unset are set to :data:`THREAD_DEFAULTS` first, before numpy is imported.
-
     Without ``argv`` (the console script and ``python -m sstopt``: the program, which
-    exits on return) the garbage collector's objects are frozen at the end
+    exits on return) the BLAS and OpenMP thread counts the environment leaves unset are
+    set to :data:`THREAD_DEFAULTS` first, before numpy is imported, and the garbage
+    collector's objects are frozen at the end
     (:func:`gc.freeze`), so that the interpreter's shutdown does not search them for
     cycles and tear down the CasADi and IPOPT objects one by one: 70 ms of a
     ``solve --json`` (measured: 100 ms of teardown wall time against 30 ms, loaded

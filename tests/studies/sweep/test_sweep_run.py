@@ -134,6 +134,21 @@ def _descendants(procs):
     return out
 
 
+def _kill_workers(procs):
+    """SIGKILL the external cluster's workers (``procs[1:]``) and everything they started.
+
+    The worker processes are listed first, then their parents (the nannies, which would
+    restart them) are killed before them; a process already gone is skipped.
+    """
+    workers = procs[1:]
+    kids = _descendants(workers)
+    for p in workers:
+        p.kill()
+    for k in kids:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            k.kill()
+
+
 def _stop(procs, timeout=5):
     """Terminate the processes (workers before the scheduler) and everything they started."""
     kids = _descendants(procs)
@@ -204,13 +219,7 @@ def test_a_result_lost_with_its_workers_ends_the_wait(external_cluster):
         while fut.status != "finished":
             assert time.time() < deadline, "the task did not finish"
             time.sleep(0.02)
-        workers = procs[1:]
-        kids = _descendants(workers)
-        for p in workers:                # nannies first, so that none restarts a worker
-            p.kill()
-        for k in kids:
-            with contextlib.suppress(psutil.NoSuchProcess):
-                k.kill()
+        _kill_workers(procs)
         t0 = time.time()
         with pytest.raises(ClusterLost):
             _result(fut, WorkerWatch(client, timeout_s=1.0, every_s=0.0))
@@ -432,15 +441,7 @@ def test_every_worker_lost_stops_with_a_message(sweep_file, tmp_path, external_c
                 except sqlite3.Error:
                     pass
             time.sleep(0.1)
-        # the worker processes are listed first, then their parents (the nannies, which
-        # would restart them) are killed before them; a process already gone is skipped
-        workers = procs[1:]
-        kids = _descendants(workers)
-        for p in workers:
-            p.kill()
-        for k in kids:
-            with contextlib.suppress(psutil.NoSuchProcess):
-                k.kill()
+        _kill_workers(procs)
 
     t = threading.Thread(target=killer, daemon=True)
     t.start()
