@@ -17,7 +17,12 @@ from sstopt.problem import ascent_problem
 from sstopt.seed import seed_results
 from sstopt.solvers import DirectCollocation, DirectOptions, solve
 from sstopt.solvers.collocation import RadauMesh, transcribe
-from sstopt.solvers.direct import NLP_MESHES, NLP_POINTS, _control_polynomials
+from sstopt.solvers.direct import (
+    NLP_MESHES,
+    NLP_POINTS,
+    _control_polynomials,
+    _point_result,
+)
 
 SEED = seed_results()["table2_final_values"]
 
@@ -113,10 +118,13 @@ def test_warm_start_starts_ipopt_from_the_neighbours_multipliers(baseline_soluti
     warm = DirectCollocation().solve(ascent_problem(case), guess=s)
     cold = DirectCollocation().solve(ascent_problem(case))
     assert warm.success and cold.success, warm.message
-    # the first level from the neighbour's optimum, the refinement from this solve's own
-    # first level interpolated (DirectCollocation._starts)
-    assert [e["start"] for e in warm.info["log"]] == (
-        ["primal-dual"] + ["interpolated"] * (len(warm.info["log"]) - 1))
+    # the first level from the neighbour's optimum (at the screens' tolerance), the
+    # refinement from the neighbour's optimum of its NLP corrected by the change of this
+    # solve's first level (DirectCollocation._starts)
+    log = warm.info["log"]
+    assert [e["start"] for e in log] == ["primal-dual"] + ["corrected"] * (len(log) - 1)
+    assert log[0]["tol"] == DirectOptions().screen_nlp_tol
+    assert log[-1]["tol"] == DirectOptions().nlp_tol
     assert warm.summary()["W_ratio"] == pytest.approx(cold.summary()["W_ratio"], abs=1e-8)
     assert warm.checks["minimum_principle"]["passed"] and warm.checks["mesh_converged"]
     assert "basin" in warm.checks
@@ -154,29 +162,71 @@ def test_warm_start_begins_on_the_guess_s_own_last_but_one_nlp(heat_limited_solu
     assert again.success and again.info["meshes"] == warm.info["meshes"]
 
 
-def test_a_refinement_level_tries_the_interpolated_point_then_the_neighbours(baseline_solution,
-                                                                            monkeypatch):
-    """The order of the primal-dual starts of a refinement level: this solve's previous level
-    interpolated, then the guess's optimum of the same NLP; when the interpolated start does
-    not converge fully, the neighbour's optimum still starts IPOPT (not the trajectory)."""
+def test_a_refinement_level_tries_the_corrected_then_the_interpolated_point(baseline_solution,
+                                                                           monkeypatch):
+    """The order of the primal-dual starts of a refinement level: the guess's optimum of the
+    same NLP corrected by this solve's change, this solve's previous level interpolated, then
+    the guess's optimum itself; when the first two do not converge fully, the neighbour's
+    optimum still starts IPOPT (not the trajectory)."""
     import sstopt.solvers.direct as direct_module
+    from sstopt.solvers.interpolate import interpolate
 
     s = baseline_solution
     case = case_with(s.case, {"vehicle.aero.CD0": 0.024 * 1.05})
+    calls = []
 
-    def useless(src, res, dst):          # an interpolation IPOPT cannot finish from
-        from sstopt.solvers.interpolate import interpolate
-
+    def useless(src, res, dst):          # interpolations IPOPT cannot finish from
+        calls.append(1)
         p = interpolate(src, res, dst)
-        return dataclasses.replace(p, w=p.w * 0.0 + 1e3)
+        return dataclasses.replace(p, w=p.w * 0.0 + 1e3 * len(calls))
 
     monkeypatch.setattr(direct_module, "interpolate", useless)
     warm = DirectCollocation().solve(ascent_problem(case), guess=s)
     starts = [e["start"] for e in warm.info["log"]]
-    assert starts[0] == "primal-dual" and "interpolated" in starts
-    after = starts[starts.index("interpolated") + 1]
-    assert after == "primal-dual"
+    assert starts[:4] == ["primal-dual", "corrected", "interpolated", "primal-dual"]
     assert warm.success, warm.message
+
+
+def test_the_corrected_start_is_the_guess_s_optimum_plus_the_coarse_change(baseline_solution):
+    """From the guess's own previous level the correction is zero: the corrected start is
+    the guess's optimum of the NLP, variables and multipliers, exactly."""
+    s = baseline_solution
+    pr = s.problem
+    o = DirectOptions()
+    coarse, fine = s.info[NLP_MESHES][-2:]
+    tr_c = transcribe(pr, coarse, tol=o.nlp_tol, max_iter=o.max_iter)
+    tr_f = transcribe(pr, fine, tol=o.nlp_tol, max_iter=o.max_iter)
+    points = s.info[NLP_POINTS]
+    res_c = _point_result(points[tr_c.key])
+    first = next(DirectCollocation._starts(tr_f, points, (tr_c, res_c, tr_c.key)))
+    assert first[0] == "corrected"
+    for got, want in zip(first[1], points[tr_f.key], strict=True):
+        np.testing.assert_array_equal(got, want)
+    # without the guess's optimum of the previous level's NLP: no correction
+    only_fine = {tr_f.key: points[tr_f.key]}
+    starts = [k for k, _ in DirectCollocation._starts(tr_f, only_fine, (tr_c, res_c, tr_c.key))]
+    assert starts == ["interpolated", "primal-dual"]
+
+
+def test_the_corrected_start_saves_iterations_over_the_interpolated_one(baseline_solution):
+    """C_D0 + 5 % from the baseline: the refinement level from the corrected start takes
+    fewer IPOPT iterations than from the interpolated one (2 against 4 when measured), to
+    the same optimum."""
+    s = baseline_solution
+    case = case_with(s.case, {"vehicle.aero.CD0": 0.024 * 1.05})
+    warm = DirectCollocation().solve(ascent_problem(case), guess=s)
+    # the same guess without the optimum of its last NLP: the interpolated start
+    blind = dataclasses.replace(s, info=dict(s.info))
+    last = transcribe(s.problem, s.info[NLP_MESHES][-1], tol=DirectOptions().nlp_tol,
+                      max_iter=DirectOptions().max_iter).key
+    blind.info[NLP_POINTS] = {k: v for k, v in s.info[NLP_POINTS].items() if k != last}
+    plain = DirectCollocation().solve(ascent_problem(case), guess=blind)
+    assert warm.success and plain.success, (warm.message, plain.message)
+    (w_ref,) = [e for e in warm.info["log"] if e["stage"] == "refine"]
+    (p_ref,) = [e for e in plain.info["log"] if e["stage"] == "refine"]
+    assert (w_ref["start"], p_ref["start"]) == ("corrected", "interpolated")
+    assert w_ref["iterations"] < p_ref["iterations"]
+    assert warm.summary()["W_ratio"] == pytest.approx(plain.summary()["W_ratio"], abs=1e-10)
 
 
 def test_screening_tolerance_only_on_the_screens(baseline_solution):

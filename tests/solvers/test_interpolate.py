@@ -129,15 +129,16 @@ def test_a_failed_interpolated_start_falls_back_to_the_trajectory(monkeypatch):
 
 def test_a_warm_refinement_tries_the_interpolation_then_the_neighbours_optimum(
         heat_limited_solution, monkeypatch):
-    """DirectCollocation._starts: the previous level's interpolation first, then the guess's
-    optimum of the same NLP, then the trajectory."""
+    """DirectCollocation._starts: the guess's optimum of the same NLP corrected by the
+    previous level's change first, then the previous level's interpolation, then the
+    guess's optimum itself, then the trajectory."""
     from sstopt.config.loader import case_with
     from sstopt.problem.ascent import ascent_problem
 
     pr = ascent_problem(case_with(heat_limited_solution.case, {"vehicle.aero.CD0": 0.0252}))
     good = DirectCollocation().solve(pr, guess=heat_limited_solution)
     assert good.success and [e["start"] for e in good.info["log"]][:2] == [
-        "primal-dual", "interpolated"]
+        "primal-dual", "corrected"]
 
     def broken(src, res, dst):
         p = interpolate(src, res, dst)
@@ -147,7 +148,8 @@ def test_a_warm_refinement_tries_the_interpolation_then_the_neighbours_optimum(
     sol = DirectCollocation().solve(pr, guess=heat_limited_solution)
     assert sol.success, sol.message
     refine = [(e["start"], e["status"]) for e in sol.info["log"] if e["stage"] == "refine"]
-    assert refine[0][0] == "interpolated" and refine[0][1] != "Solve_Succeeded"
-    assert refine[1] == ("primal-dual", "Solve_Succeeded")       # the neighbour's point
+    assert [start for start, _ in refine[:2]] == ["corrected", "interpolated"]
+    assert all(status != "Solve_Succeeded" for _, status in refine[:2])
+    assert refine[2] == ("primal-dual", "Solve_Succeeded")       # the neighbour's point
     W0 = heat_limited_solution.case.vehicle.W0_lb
     assert abs(sol.x[3, -1] - good.x[3, -1]) / W0 < 1e-9

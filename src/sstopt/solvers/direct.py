@@ -105,8 +105,9 @@ class DirectCollocation:
     ``tf_guess``, on two meshes), ranks the candidates (control pinned on its
     bounds last, then by objective) and refines the best until the mesh and
     the re-simulation checks pass, falling back to the next candidate when
-    they do not.  A warm start solves on the neighbour's last two meshes and
-    falls back to a cold start if that fails.
+    they do not.  A warm start solves on the neighbour's last two meshes (the
+    first, like a screen, at ``screen_nlp_tol``) and falls back to a cold start if
+    that fails.
 
     Parameters
     ----------
@@ -187,7 +188,7 @@ class DirectCollocation:
         if not o.screen_all and len(starts) > 2:
             starts = [starts[-1], *starts[:-1]]     # the finest screening mesh first
         cap = _cap(problem, o.coarse_tf_cap * max(problem.tf_guess, base.tf))
-        screen_tol = None if o.screen_nlp_tol is None else max(o.screen_nlp_tol, o.nlp_tol)
+        screen_tol = _screen_tol(o)
         candidates: list[tuple[_Level, float]] = []
         failures: list[Solution] = []
         seen: list[float] = []        # objectives of the screened candidates already refined
@@ -244,8 +245,10 @@ class DirectCollocation:
                 mesh = start
         cap = _cap(problem, o.coarse_tf_cap * max(problem.tf_guess, float(g.t[-1])))
         cap_limit = None if cap is None else cap * 2.0**WARM_CAP_LIFTS
+        # the first level plays the cold start's screen: it starts the refinement and gives
+        # the objective the mesh change is measured from, at the screens' tolerance
         lv, cap = self._solve_level(problem, g, mesh, cap, log, "warm", points or {},
-                                    cap_limit=cap_limit)
+                                    tol=_screen_tol(o), cap_limit=cap_limit)
         if _beyond(cap, cap_limit):
             return self._left_neighbourhood(problem, lv, cap, cap_limit)
         if not lv.res.success:
@@ -289,9 +292,10 @@ class DirectCollocation:
         with that cap (:func:`_beyond` tells).
 
         IPOPT starts "primal-dual" from the points of :meth:`_starts`, in turn: with
-        ``previous``, a solved level ``(tr, res)`` of another mesh, that level's optimum
+        ``previous``, a solved level ``(tr, res, key)`` of another mesh, the guess's
+        optimum of this NLP corrected by that level's change, then that level's optimum
         interpolated onto this mesh's NLP, multipliers included
-        (:func:`~sstopt.solvers.interpolate.interpolate`; kept only when IPOPT then
+        (:func:`~sstopt.solvers.interpolate.interpolate`; either kept only when IPOPT then
         converges fully, ``Solve_Succeeded``); then, when this mesh's NLP is one of
         ``points`` (a warm start's :data:`NLP_POINTS`, the primal-dual optima of the
         guess's NLPs), from that optimum.  When none of them succeeds, from ``g`` with
@@ -316,8 +320,8 @@ class DirectCollocation:
                                tol=tol)
                 log.append(_entry(label, mesh, res, build, pr, start, tol or o.nlp_tol))
                 build = 0.0
-                # only a full convergence from an interpolated point is kept (docstring)
-                if res.success and (start != "interpolated"
+                # only a full convergence from a point carried across meshes is kept
+                if res.success and (start not in ("interpolated", "corrected")
                                     or res.return_status == "Solve_Succeeded"):
                     break
                 res = None
@@ -348,19 +352,40 @@ class DirectCollocation:
     def _starts(tr, points, previous):
         """The primal-dual points to start ``tr``'s NLP from, in the order they are tried.
 
-        A refinement level (``previous`` given) starts from the previous level's optimum
-        interpolated onto it, then from the guess's optimum of the same NLP
-        (:data:`NLP_POINTS`); a first level from the latter only.  The interpolated
-        point comes first because it is of this very problem: measured on the 100-case
-        C_D0 x C_3 sweep of benchmarks/bench_sweep.py (worker-kept neighbours, one step
-        of the grid away), the 20-interval levels took 4 IPOPT iterations from it in
-        every case, against 4 to 6 from the neighbour's optimum with four cases at 23 to
-        60 (954 iterations in all against 772); W(tf)/W0 within 1e-10.
+        ``previous`` (a refinement level) is ``(tr, res, key)`` of the level solved before
+        on another mesh; ``points`` the guess's optima by NLP key (:data:`NLP_POINTS`).
+
+        1. "corrected", when ``points`` holds the optima of both this NLP and the
+           previous level's (a warm start on the guess's own meshes): the guess's optimum
+           of this NLP plus the change the previous level saw, both carried onto this
+           mesh, ``z_guess + I(z_prev) - I(z_prev_guess)`` for the variables and the
+           multipliers alike (``I``: :func:`~sstopt.solvers.interpolate.interpolate`).
+           The coarse level measures what the new parameters change; this level keeps
+           its own discretisation from the guess.
+        2. "interpolated": the previous level's optimum interpolated onto this mesh.
+        3. "primal-dual": the guess's optimum of this NLP.
+
+        A first level has 3 only.  Measured on a 10 x 10 C_D0 x C_3 grid within +-5 % of
+        the baseline (the grid of benchmarks/bench_sweep.py, each case warm-started
+        from the one solved before it, one step away): the 20-interval levels took
+        100 IPOPT iterations in all from 1 (1 in every case but two) against 392 from
+        2 (4 each); the whole grid 2.91 -> 2.47 s, W(tf)/W0 within 3.3e-14.  And
+        from the baseline to C_D0 + 5 % (benchmarks/bench_direct.py): 2 iterations
+        against 4, 9 -> 6 ms.  2 comes before 3 because it is of this very problem: on
+        that sweep's worker-kept neighbours the 20-interval levels took 4 IPOPT
+        iterations from it in every case, against 4 to 6 from 3 with four cases at 23
+        to 60 (954 iterations in all against 772); W(tf)/W0 within 1e-10.
         """
-        if previous is not None:
-            p = interpolate(*previous, tr)
-            yield "interpolated", (p.w, p.lam_w, p.lam_g)
         point = points.get(tr.key) if points and tr.key is not None else None
+        if previous is not None:
+            src, res, key = previous
+            p = interpolate(src, res, tr)
+            base = points.get(key) if point is not None and key is not None else None
+            if base is not None:
+                q = interpolate(src, _point_result(base), tr)
+                yield "corrected", (point[0] + (p.w - q.w), point[1] + (p.lam_w - q.lam_w),
+                                    point[2] + (p.lam_g - q.lam_g))
+            yield "interpolated", (p.w, p.lam_w, p.lam_g)
         if point is not None:
             yield "primal-dual", point
 
@@ -408,7 +433,8 @@ class DirectCollocation:
                 mesh = a.tr.mesh.refined()
             g = functools.partial(_guess_from, a.tr, lv.res)    # needed without a point only
             # a level accurate enough starts the next one primal-dual (INTERPOLATE_MAX_ERROR)
-            previous = (a.tr, lv.res) if a.error.worst <= INTERPOLATE_MAX_ERROR else None
+            previous = ((a.tr, lv.res, lv.key) if a.error.worst <= INTERPOLATE_MAX_ERROR
+                        else None)
             nxt, cap = self._solve_level(problem, g, mesh, cap, log, "refine", points,
                                          previous=previous, cap_limit=cap_limit)
             if _beyond(cap, cap_limit):
@@ -501,6 +527,20 @@ def _entry(label: str, mesh: RadauMesh, res: NLPResult, build: float, pr, start:
     return {"stage": label, "intervals": mesh.intervals, "status": res.return_status,
             "iterations": res.iterations, "objective": res.objective, "build_s": build,
             "solve_s": res.solve_s, "tf_cap": pr.tf_upper, "start": start, "tol": tol}
+
+
+def _screen_tol(o: DirectOptions) -> float | None:
+    """IPOPT tolerance of the screening solves and of a warm start's first level (None:
+    ``nlp_tol``): ``screen_nlp_tol``, never tighter than ``nlp_tol``."""
+    return None if o.screen_nlp_tol is None else max(o.screen_nlp_tol, o.nlp_tol)
+
+
+def _point_result(point) -> NLPResult:
+    """A stored primal-dual optimum ``(w, lam_w, lam_g)`` as an :class:`NLPResult`."""
+    w, lam_w, lam_g = point
+    return NLPResult(success=True, return_status="Solve_Succeeded", iterations=0,
+                     objective=math.nan, w=w, lam_w=lam_w, lam_g=lam_g,
+                     lam_p=np.zeros(0), solve_s=0.0)
 
 
 def _beyond(cap: float | None, cap_limit: float | None) -> bool:
