@@ -18,19 +18,22 @@ def test_ctrl_c_stops_size_with_130_and_one_line(tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "sstopt", "size", str(EXAMPLE), "--out",
                           str(out)], stderr=subprocess.PIPE, stdout=subprocess.PIPE,
                          text=True, env=env)
+    # Wait until the work is under way: the first sizing iteration done, the next
+    # trajectory solves running (inside IPOPT, which catches SIGINT itself).  The whole
+    # sizing takes about a second, so the signal follows at once: it must come before the
+    # report is written.
     lines = []
-    for line in p.stderr:                 # wait until the work is under way: the first
-        lines.append(line)                # trajectory solve (inside IPOPT, which catches
-        if line.startswith("sstopt: sizing"):    # SIGINT itself)
+    for line in p.stderr:
+        lines.append(line)
+        if line.startswith("size: iteration 1"):
             break
-    time.sleep(1.0)
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
     rest = p.communicate(timeout=30)[1]
     elapsed = time.monotonic() - t0
     assert p.returncode == 130
     assert elapsed < 2.0
-    # progress lines printed during the second before the signal come first; the interrupt
+    # progress lines printed before the signal arrived come first; the interrupt
     # itself adds exactly one line, the last, and no traceback
     tail = (rest or "").strip().splitlines()
     assert tail[-1] == "sstopt: interrupted"

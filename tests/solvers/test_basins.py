@@ -9,6 +9,9 @@ landing 1.0e-5 and 1.3e-5 below them, at tf 371 s against 182 s and
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+
 import pytest
 
 from sstopt.config.loader import case_to_dict, load_case
@@ -56,9 +59,29 @@ def design_1_cold():
     return solve(load_case("baseline", DESIGN_1))
 
 
-def test_design_1_warm_start_keeps_the_better_optimum(screened_baseline, design_1_cold):
+@pytest.fixture(scope="module")
+def design_1_slow():
+    """Design 1's worse local optimum (issue 10's, tf 371 s): solved with tf >= 350 s, then
+    again without that bound from there (it stays: a local optimum of design 1 itself)."""
+    pr = ascent_problem(load_case("baseline", DESIGN_1))
+    bounded = DirectCollocation().solve(dataclasses.replace(pr, tf_lower=350.0))
+    slow = DirectCollocation().solve(pr, guess=bounded)
+    assert slow.status == "optimal" and slow.tf > 360.0, (slow.message, slow.tf)
+    return slow
+
+
+def test_design_1_warm_start_keeps_the_better_optimum(screened_baseline, design_1_cold,
+                                                      design_1_slow, monkeypatch):
+    """A warm start from the baseline that lands in design 1's worse basin (tf 371 s
+    against 182 s) is checked against the cold start, which is kept.  Which basin IPOPT's
+    path from the baseline reaches is chaotic (it moved with 1e-11 changes of the guess
+    and with the first level's tolerance), so the landing is given: the warm start returns
+    the worse local optimum, and the check that follows is the solver's own."""
     case = load_case("baseline", DESIGN_1)
-    warm = solve(case, guess=screened_baseline)
+    monkeypatch.setattr(DirectCollocation, "_warm",
+                        lambda self, problem, guess, log: copy.deepcopy(design_1_slow))
+    warm = DirectCollocation().solve(ascent_problem(case), guess=screened_baseline)
+    monkeypatch.undo()
     cold = design_1_cold
     assert warm.status == "optimal" and cold.status == "optimal", (warm.message, cold.message)
     assert warm.objective == pytest.approx(cold.objective, abs=1e-7)

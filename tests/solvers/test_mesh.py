@@ -8,7 +8,13 @@ from sstopt.problem.brachistochrone import brachistochrone_problem
 from sstopt.problem.library.nonsmooth import double_integrator_problem
 from sstopt.solvers.arcs import ArcControl, control_arcs
 from sstopt.solvers.collocation import RadauMesh, transcribe
-from sstopt.solvers.mesh import RefinementOptions, interval_errors, refine_mesh, switch_times
+from sstopt.solvers.mesh import (
+    RefinementOptions,
+    _lagrange,
+    interval_errors,
+    refine_mesh,
+    switch_times,
+)
 
 
 def _solve(pr, mesh):
@@ -79,3 +85,16 @@ def test_arc_control_holds_the_bounds_and_is_left_continuous_per_piece():
     assert c.starts == (0.0, 1.0)
     assert c(0.5)[0] == -1.0 and c(1.5)[0] == 0.3
     assert c.at(1.0, 0)[0] == -1.0 and c(1.0)[0] == 0.3
+
+
+def test_lagrange_basis_is_the_identity_at_its_nodes_and_exact_on_polynomials():
+    """Against numpy's polynomial fit: the basis through n nodes reproduces every polynomial
+    of degree below n (here a random one) at other points; at the nodes it is the identity."""
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 4, 6):
+        nodes = np.sort(rng.random(n))
+        np.testing.assert_allclose(_lagrange(nodes, nodes), np.eye(n), atol=1e-12)
+        coef = rng.normal(size=n)
+        at = np.linspace(-0.2, 1.2, 37)
+        got = _lagrange(nodes, at) @ np.polyval(coef, nodes)
+        np.testing.assert_allclose(got, np.polyval(coef, at), rtol=1e-9, atol=1e-9)
