@@ -291,10 +291,61 @@ def test_an_unconverged_heat_limited_solve_names_the_limit_as_a_cause():
     assert "raise solver.max_iter" in s.message
     assert "heat-load limit of 1.36e+05 BTU/ft^2 may also be below" in s.message
     assert "--objective min-heat-load" in s.message
+    # the diagnosis solved the minimum-heat-load problem with the same 40 iterations
+    assert "minimum-heat-load problem of the same case did not solve either" in s.message
+    assert s.info["diagnosis"] in s.message and s.timings["diagnosis"] > 0.0
     assert ascent_problem(load_case("baseline")).failure_hint is None
     assert ascent_problem(load_case("baseline", ["mission.heat_load_max_BTU_ft2=2e5",
                                                  'mission.objective="min-heat-load"'])
                           ).failure_hint is None
+
+
+def test_the_heat_limit_diagnosis_states_the_least_heat_load():
+    """The ascent's ``diagnose`` hook solves the minimum-heat-load problem (every screening
+    start) and puts the least heat load beside the limit: 1.551e5 BTU/ft^2 for the baseline
+    (the frontier of README's results), above 1.36e5 and below 2e5."""
+    frontier = {}
+
+    def solve_once(problem, **changes):
+        assert changes == {"screen_all": True}
+        assert problem.meta["objective"] == "min-heat-load"
+        if "sol" not in frontier:
+            frontier["sol"] = DirectCollocation(DirectOptions(**changes)).solve(problem)
+        return frontier["sol"]
+
+    low = ascent_problem(load_case("baseline", ["mission.heat_load_max_BTU_ft2=1.36e5"]))
+    note = low.diagnose(solve_once)
+    assert frontier["sol"].success
+    q = frontier["sol"].summary()["heat_load_BTU_ft2"]
+    assert q == pytest.approx(1.551e5, rel=1e-3)
+    assert f"{q:.4g} BTU/ft^2, above the limit" in note
+    high = ascent_problem(load_case("baseline", ["mission.heat_load_max_BTU_ft2=2e5"]))
+    assert "below the limit, so the limit can be met" in high.diagnose(solve_once)
+    assert ascent_problem(load_case("baseline")).diagnose is None
+
+
+def test_a_failed_final_answer_gets_the_problem_s_diagnosis_once():
+    """The direct solver runs ``diagnose`` once, on its final unsolved answer, with a solver of
+    other problems; a step of a walk (``cold_fallback=False``) is not diagnosed."""
+    from sstopt.problem.brachistochrone import brachistochrone_problem
+
+    calls = []
+
+    def diagnose(solve):
+        calls.append(solve)
+        other = solve(brachistochrone_problem(), max_iter=3000)
+        return f"The default brachistochrone solves: {other.status}."
+
+    p = dataclasses.replace(brachistochrone_problem(), diagnose=diagnose)
+    failed = DirectCollocation(DirectOptions(max_iter=1)).solve(p)
+    assert failed.status == "not_converged" and len(calls) == 1
+    assert failed.message.endswith("The default brachistochrone solves: optimal.")
+    assert failed.info["diagnosis"] == "The default brachistochrone solves: optimal."
+    good = DirectCollocation().solve(p)
+    assert good.success and len(calls) == 1 and "diagnosis" not in good.info
+    step = DirectCollocation(DirectOptions(max_iter=1)).solve(p, guess=good,
+                                                              cold_fallback=False)
+    assert not step.success and len(calls) == 1
 
 
 def test_too_weak_engine_is_refused_with_the_reason():

@@ -216,6 +216,13 @@ class OptimalControlProblem:
         converging (its iteration limit, a restoration failure): what else, in this
         problem's own terms, may make it fail (e.g. the ascent's heat-load limit below the
         least the vehicle can fly, which IPOPT cannot prove).  None: nothing is added.
+    diagnose : callable or None
+        ``diagnose(solve)`` runs once when a direct solve's final answer is neither optimal
+        nor proved infeasible, and returns a sentence of evidence for its message (None:
+        nothing to add).  ``solve(problem, **option_changes)`` is the solver's own, for
+        other problems (e.g. the ascent solves its minimum-heat-load problem and states the
+        least heat load found against the limit); the answer is kept in
+        ``Solution.info["diagnosis"]``.  None: no diagnosis.
     """
 
     name: str
@@ -269,6 +276,7 @@ class OptimalControlProblem:
     check_reachable: Callable[[], None] | None = None
     basin_states: tuple[str, ...] = ()
     failure_hint: str | None = None
+    diagnose: Callable[[Callable[..., Any]], str | None] | None = None
 
     def __post_init__(self) -> None:
         _normalise(self)

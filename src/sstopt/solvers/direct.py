@@ -164,6 +164,9 @@ class DirectCollocation:
             if not best.success and best.status != Status.INFEASIBLE and diagnosed:
                 best.message += (f" Another start was diagnosed infeasible: "
                                  f"{diagnosed[0].message}")
+        if (cold_fallback and problem.diagnose is not None and not best.success
+                and best.status != Status.INFEASIBLE):
+            self._diagnose(problem, best)
         best.info["log"] = log
         best.timings["total"] = time.perf_counter() - t_start
         best.timings["build"] = sum(e["build_s"] for e in log)
@@ -171,6 +174,24 @@ class DirectCollocation:
         best.iterations = sum(e["iterations"] for e in log)
         best.nfev = len(log)
         return best
+
+    def _diagnose(self, problem: OptimalControlProblem, sol: Solution) -> None:
+        """Add the problem's ``diagnose`` sentence to the unsolved ``sol`` (the hook's
+        docstring in :class:`~sstopt.problem.ocp.OptimalControlProblem`).
+
+        Only for a final answer (``cold_fallback``): a walk's failed step is halved, not
+        diagnosed.
+        """
+        def solve(other: OptimalControlProblem, **changes) -> Solution:
+            options = dataclasses.replace(self.options, **changes)
+            return DirectCollocation(options).solve(other)
+
+        t0 = time.perf_counter()
+        note = problem.diagnose(solve)
+        sol.timings["diagnosis"] = time.perf_counter() - t0
+        if note:
+            sol.message = f"{sol.message} {note}"
+            sol.info["diagnosis"] = note
 
     # ------------------------------------------------------------------
     def _cold(self, problem, log, results) -> Solution:

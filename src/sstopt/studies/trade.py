@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 from ..config.case import Case
 from ..config.loader import case_with
+from ..problem.ascent import frontier_case
 from ..solution import Solution
 from ..solvers import solve
 from ..solvers.options import DirectOptions
@@ -64,12 +65,6 @@ NEAR_FRONTIER = (0.005, 0.01, 0.02)
 #: the same optima (W(tf)/W0 within 6.4e-9, heat load within 2e-9).  The study
 #: (``sstopt reproduce``) solves the baseline's frontier only.
 FRONTIER_SCREEN_ALL = True
-
-
-def frontier_case(case: Case) -> Case:
-    """The minimum-heat-load ascent of ``case`` (no heat-load limit)."""
-    return case_with(case, {"mission.objective": "min-heat-load",
-                            "mission.heat_load_max_BTU_ft2": None})
 
 
 def geometric_limits(start: float, stop: float, step: float = TRADE_STEP) -> list[float]:
