@@ -346,6 +346,8 @@ def test_a_failed_final_answer_gets_the_problem_s_diagnosis_once():
     step = DirectCollocation(DirectOptions(max_iter=1)).solve(p, guess=good,
                                                               cold_fallback=False)
     assert not step.success and len(calls) == 1
+    inner = DirectCollocation(DirectOptions(max_iter=1)).solve(p, diagnose=False)
+    assert not inner.success and len(calls) == 1 and "diagnosis" not in inner.info
 
 
 def test_too_weak_engine_is_refused_with_the_reason():

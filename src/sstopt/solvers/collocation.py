@@ -45,7 +45,12 @@ IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: that needs more than 150 iterations (5 to 12 on the neighbours measured) is no warm
 #: start: it stops there and the level is solved again from the primal point, so that
 #: a failing case (an infeasible neighbour) costs at most 150 more iterations.
-#: The linear solver's options there are :data:`WARM_MUMPS_OPTIONS`.
+#: MUMPS keeps IPOPT's defaults: without its scaling and permutation (and with the QAMD
+#: ordering) the analysis that every IPOPT call repeats gets cheaper (the warm start
+#: 22.1 -> 19.2 ms, the same iterations), but the hard solves of
+#: tests/studies/sizing/test_size_slow.py (designs that cannot reach orbit) took 10 times
+#: as long (9.5 -> 96 s; 66 s without the permutation alone, 91 s without the scaling
+#: alone, 12.6 s with the ordering alone).
 START_OPTIONS: dict[str, dict[str, Any]] = {
     "primal-dual": {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-9,
                     "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_bound_frac": 1e-9,
@@ -55,21 +60,6 @@ START_OPTIONS: dict[str, dict[str, Any]] = {
                     # never more than the transcription's own max_iter (see _solver)
                     "ipopt.max_iter": 150},
 }
-
-#: MUMPS options of the primal-dual starts (:data:`START_OPTIONS`): the QAMD ordering and
-#: no scaling or permutation of the KKT matrix.  A primal-dual start runs a few iterations
-#: (1 to 5) near an optimum, so that MUMPS's analysis, repeated by every IPOPT call
-#: (AMF ordering and the weighted matching behind its default permutation and scaling:
-#: a quarter of a one-iteration solve), costs as much as the iterations.  Measured on
-#: the baseline's NLPs (150 solves each, one process): the 12- and 20-interval NLPs from
-#: their own optimum 3.6 -> 2.9 ms and 4.2 -> 3.3 ms, from the C_D0 + 5 % neighbour's
-#: 6.6 -> 5.6 ms and 10.7 -> 10.3 ms; the warm start of benchmarks/bench_direct.py 22.1
-#: -> 19.2 ms (6 alternating runs of 15 each), same iterations, W(tf)/W0 within 2e-16.
-#: Cold starts, far from any optimum, keep IPOPT's defaults (automatic scaling).
-WARM_MUMPS_OPTIONS: dict[str, Any] = {"ipopt.mumps_pivot_order": 6,
-                                      "ipopt.mumps_scaling": 0,
-                                      "ipopt.mumps_permuting_scaling": 0}
-START_OPTIONS["primal-dual"].update(WARM_MUMPS_OPTIONS)
 
 
 @dataclass(frozen=True)

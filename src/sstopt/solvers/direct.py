@@ -128,11 +128,14 @@ class DirectCollocation:
     # ------------------------------------------------------------------
     def solve(self, problem: OptimalControlProblem,
               guess: InitialGuess | Solution | None = None, *,
-              cold_fallback: bool = True) -> Solution:
+              cold_fallback: bool = True, diagnose: bool = True) -> Solution:
         """Solve ``problem``; from ``guess`` (warm start) or from its generic guesses (cold).
 
         With ``cold_fallback`` (default) a warm start that fails is followed by
         a cold start; continuation walks turn it off to halve their step instead.
+        With ``diagnose`` (default) and ``cold_fallback``, an answer that is neither
+        optimal nor proved infeasible gets the problem's ``diagnose`` sentence
+        (:meth:`_diagnose`); an optimiser's inner solves (sizing) turn it off.
         """
         t_start = time.perf_counter()
         problem = problem.with_scales(
@@ -164,8 +167,8 @@ class DirectCollocation:
             if not best.success and best.status != Status.INFEASIBLE and diagnosed:
                 best.message += (f" Another start was diagnosed infeasible: "
                                  f"{diagnosed[0].message}")
-        if (cold_fallback and problem.diagnose is not None and not best.success
-                and best.status != Status.INFEASIBLE):
+        if (diagnose and cold_fallback and problem.diagnose is not None
+                and not best.success and best.status != Status.INFEASIBLE):
             self._diagnose(problem, best)
         best.info["log"] = log
         best.timings["total"] = time.perf_counter() - t_start
@@ -180,7 +183,8 @@ class DirectCollocation:
         docstring in :class:`~sstopt.problem.ocp.OptimalControlProblem`).
 
         Only for a final answer (``cold_fallback``): a walk's failed step is halved, not
-        diagnosed.
+        diagnosed.  (In tests/studies/sizing/test_size_slow.py, whose designs cannot reach
+        orbit, diagnosing every failed inner solve took 28 s more: the sizer turns it off.)
         """
         def solve(other: OptimalControlProblem, **changes) -> Solution:
             options = dataclasses.replace(self.options, **changes)

@@ -155,10 +155,10 @@ class AutoSolver:
         return AutoOptions
 
     def solve(self, problem: OptimalControlProblem, guess=None, *,
-              cold_fallback: bool = True) -> Solution:
+              cold_fallback: bool = True, diagnose: bool = True) -> Solution:
         """Solve directly, then polish (see :func:`sstopt.solvers.indirect.polish`)."""
-        direct = DirectCollocation(self.options.direct).solve(problem, guess,
-                                                              cold_fallback=cold_fallback)
+        direct = DirectCollocation(self.options.direct).solve(
+            problem, guess, cold_fallback=cold_fallback, diagnose=diagnose)
         return self.polish(direct)
 
     def polish(self, direct: Solution) -> Solution:
@@ -194,7 +194,7 @@ def register(name: str, solver_class: type) -> None:
 
 def solve(problem: Any, method: str = "direct",
           guess: Solution | InitialGuess | None = None, options: Any = None, *,
-          cold_fallback: bool = True) -> Solution:
+          cold_fallback: bool = True, diagnose: bool = True) -> Solution:
     """Solve an optimal-control problem (or a case) and return a :class:`Solution`.
 
     Parameters
@@ -216,6 +216,10 @@ def solve(problem: Any, method: str = "direct",
         ``solver`` section, else the class defaults.
     cold_fallback : bool
         Whether a failed warm start is followed by a cold start (direct stage).
+    diagnose : bool
+        Whether an unsolved final answer gets the problem's ``diagnose`` sentence (direct
+        stage; e.g. the ascent's least heat load against its limit).  Off for the inner
+        solves of an optimiser.
 
     Returns
     -------
@@ -245,7 +249,8 @@ def solve(problem: Any, method: str = "direct",
     elif not isinstance(options, opts_cls):
         raise TypeError(f"options of method {method!r} must be {opts_cls.__name__}, "
                         f"not {type(options).__name__}")
-    kwargs = {"cold_fallback": cold_fallback} if method in ("direct", "auto") else {}
+    kwargs = ({"cold_fallback": cold_fallback, "diagnose": diagnose}
+              if method in ("direct", "auto") else {})
     return guarded(lambda: cls(options).solve(problem, guess, **kwargs), problem, method)
 
 

@@ -88,3 +88,24 @@ def test_size_cli_two_variables_interior_optimum(tmp_path, capsys):
     assert "## Sensitivities at the optimum" in md and "size_history.png" in md
     for name in ("size_history.png", "trajectory.csv", "fig05_states.png"):
         assert (out / name).stat().st_size > 0
+
+
+def test_inner_solves_are_not_diagnosed(monkeypatch):
+    """An inner solve that fails only steers the optimizer: the sizer asks the solver for no
+    diagnosis (a heat-limited ascent would solve its minimum-heat-load problem each time)."""
+    import sstopt.solvers.driver as driver
+    from sstopt.config.loader import load_case
+    from sstopt.studies.sizing.model import SizingModel
+
+    seen = []
+
+    def fake_solve(case, **kwargs):
+        seen.append(kwargs)
+        return driver.unsolved_solution(case.to_problem(), "direct", Status.NOT_CONVERGED,
+                                        "stub: not converged")
+
+    monkeypatch.setattr(driver, "solve", fake_solve)
+    model = SizingModel(load_case("baseline"), ["vehicle.propulsion.Ae0_ft2"])
+    ev = model.evaluate({"vehicle.propulsion.Ae0_ft2": 800.0})
+    assert ev.status == Status.NOT_CONVERGED
+    assert seen and seen[0]["diagnose"] is False

@@ -193,7 +193,7 @@ class SizingModel:
         design = {k: float(design[k]) for k in self.keys}
         case = self.case_at(design)
         t0 = time.perf_counter()
-        sol = solve(case, method="direct", guess=self.last_good)
+        sol = solve(case, method="direct", guess=self.last_good, diagnose=False)
         self.inner_solves += 1
         ev = DesignEvaluation(design=design, status=Status(sol.status), message=sol.message,
                               solution=sol, solve_s=time.perf_counter() - t0)
