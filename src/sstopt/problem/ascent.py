@@ -151,10 +151,33 @@ def ascent_problem(case: Case) -> OptimalControlProblem:
     )
 
 
+#: The frontier's cold start screens every start before refining the best
+#: (``DirectOptions.screen_all``).  Its coarse screens land on distinct local
+#: solutions (baseline: heat-load objectives 0.631, 0.416 and 0.490 on 8, 8 and 12
+#: intervals), and refining the first (the 12-interval one, tf 306 s against the
+#: optimum's 65 s) takes four refinements, 305 IPOPT iterations on 32 to 71
+#: intervals; refining the best screen takes two, 46 iterations on 18 and 25
+#: intervals.  Measured on the four configurations' frontiers (CPU s, medians of 3,
+#: loaded 2-core machine; refine-the-first against screen-all): baseline 2.42 / 0.71,
+#: high L/D 0.30 / 0.44, high T/W 0.28 / 1.08, low SFC 0.31 / 0.52, in all 3.31 / 2.75;
+#: the same optima (W(tf)/W0 within 6.4e-9, heat load within 2e-9).  The study
+#: (``sstopt reproduce``) solves the baseline's frontier only.
+FRONTIER_SCREEN_ALL = True
+
+
 def frontier_case(case: Case) -> Case:
     """The minimum-heat-load ascent of ``case`` (no heat-load limit)."""
     return case_with(case, {"mission.objective": "min-heat-load",
                             "mission.heat_load_max_BTU_ft2": None})
+
+
+def _heat_limit(case: Case) -> float | None:
+    """The heat-load limit a solve of ``case`` may fail on (BTU/ft^2) for the failure hint and
+    the diagnosis; None without a limit, and for the minimum-heat-load objective (the
+    problem both would point the user to)."""
+    if case.mission.objective == "min-heat-load":
+        return None
+    return case.mission.heat_load_max_BTU_ft2
 
 
 def _failure_hint(case: Case) -> str | None:
@@ -164,8 +187,8 @@ def _failure_hint(case: Case) -> str | None:
     rarely proves it: it runs to its iteration limit (the baseline at 1.36e5 BTU/ft^2,
     whose least heat load is 1.55e5: 1000 iterations on each of three screens).
     """
-    lim = case.mission.heat_load_max_BTU_ft2
-    if lim is None or case.mission.objective == "min-heat-load":
+    lim = _heat_limit(case)
+    if lim is None:
         return None
     return (f"The heat-load limit of {lim:.4g} BTU/ft^2 may also be below the least this "
             f"vehicle can fly: `sstopt solve --objective min-heat-load` (same case, no "
@@ -176,18 +199,18 @@ def _diagnosis(case: Case):
     """The ``diagnose`` hook of a heat-limited ascent: the least heat load, against the limit.
 
     When a solve with a heat-load limit ends unconverged, its minimum-heat-load problem
-    (:func:`frontier_case`, every screening start as the trade's frontier solves it) says
+    (:func:`frontier_case`, every screening start first, :data:`FRONTIER_SCREEN_ALL`) says
     whether the limit is below the least heat load the vehicle can fly: measured on the
     baseline at 1.36e5 BTU/ft^2, 0.5 s more after the 4 s of the failed solve, for "the
     least heat load found is 1.551e5".  That optimum is local, so the answer stays
     not_converged (no proof); the number says what to change.
     """
-    lim = case.mission.heat_load_max_BTU_ft2
-    if lim is None or case.mission.objective == "min-heat-load":
+    lim = _heat_limit(case)
+    if lim is None:
         return None
 
     def diagnose(solve) -> str:
-        sol = solve(ascent_problem(frontier_case(case)), screen_all=True)
+        sol = solve(ascent_problem(frontier_case(case)), screen_all=FRONTIER_SCREEN_ALL)
         if not sol.success:
             return (f"The minimum-heat-load problem of the same case did not solve either "
                     f"({sol.status}).")

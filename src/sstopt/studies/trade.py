@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 from ..config.case import Case
 from ..config.loader import case_with
-from ..problem.ascent import frontier_case
+from ..problem.ascent import FRONTIER_SCREEN_ALL, frontier_case
 from ..solution import Solution
 from ..solvers import solve
 from ..solvers.options import DirectOptions
@@ -52,19 +52,6 @@ SPLIT_FRACTION = 0.4
 #: the payload rises steeply there (from 0.5740 at the frontier to 0.5825 at 4.6 %
 #: above it, baseline), so the curve's foot gets closer points.
 NEAR_FRONTIER = (0.005, 0.01, 0.02)
-
-#: The frontier's cold start screens every start before refining the best
-#: (``DirectOptions.screen_all``).  Its coarse screens land on distinct local
-#: solutions (baseline: heat-load objectives 0.631, 0.416 and 0.490 on 8, 8 and 12
-#: intervals), and refining the first (the 12-interval one, tf 306 s against the
-#: optimum's 65 s) takes four refinements, 305 IPOPT iterations on 32 to 71
-#: intervals; refining the best screen takes two, 46 iterations on 18 and 25
-#: intervals.  Measured on the four configurations' frontiers (CPU s, medians of 3,
-#: loaded 2-core machine; refine-the-first against screen-all): baseline 2.42 / 0.71,
-#: high L/D 0.30 / 0.44, high T/W 0.28 / 1.08, low SFC 0.31 / 0.52, in all 3.31 / 2.75;
-#: the same optima (W(tf)/W0 within 6.4e-9, heat load within 2e-9).  The study
-#: (``sstopt reproduce``) solves the baseline's frontier only.
-FRONTIER_SCREEN_ALL = True
 
 
 def geometric_limits(start: float, stop: float, step: float = TRADE_STEP) -> list[float]:
