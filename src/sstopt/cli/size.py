@@ -1,4 +1,6 @@
-"""``sstopt size SPEC.toml [--json] [--out DIR] [--quiet]``: maximise the payload.
+"""``sstopt size [SPEC.toml | --config X] [--set K=V] [--json] [--out DIR] [--quiet]``.
+
+Maximise the payload (in orbit, for the to-orbit mission) over design keys.
 
 The command of :mod:`sstopt.studies.sizing` (the CLI layer: it may use the
 report).  This module builds the parser; the work is imported when the command runs,
@@ -16,7 +18,7 @@ import sys
 from pathlib import Path
 
 from .. import interrupt
-from .common import EXIT_NOT_OPTIMAL, EXIT_OK, check_out_target
+from .common import EXIT_NOT_OPTIMAL, EXIT_OK, UsageError, check_out_target
 
 __all__ = ["register"]
 
@@ -25,12 +27,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Register ``sstopt size`` on the top-level ``subparsers``."""
     p = subparsers.add_parser(
         "size", help="size the vehicle: maximise the payload over design keys",
-        description="Maximise payload = W(tf) - W_empty (vehicle.structure.*) over the design "
-                    "keys of SPEC.toml ([base] case, [design] key = { min, max }) with SLSQP "
-                    "fed by the adjoint gradients; every trajectory is certified and warm-"
-                    "started from the last. Exit 0 for a certified optimum (outer KKT "
-                    "conditions hold), 1 otherwise, 2 for bad input.")
-    p.add_argument("spec", metavar="SPEC.toml", help="the sizing definition")
+        description="Maximise payload = W(tf) - W_empty (vehicle.structure.*; for the "
+                    "to-orbit mission the payload in orbit, the rocket's engine and tanks "
+                    "included) over the design keys of SPEC.toml ([base] case, [design] key = "
+                    "{ min, max }), or with --config X over the default design of X's "
+                    "mission (docs/sizing.md), with SLSQP fed by the adjoint gradients; every "
+                    "trajectory is certified and warm-started from the last. Exit 0 for a "
+                    "certified optimum (outer KKT conditions hold), 1 otherwise, 2 for bad "
+                    "input.")
+    p.add_argument("spec", metavar="SPEC.toml", nargs="?", default=None,
+                   help="the sizing definition (or --config)")
+    p.add_argument("--config", metavar="X", default=None,
+                   help="size the preset or case TOML X over its mission's default design "
+                        "(instead of SPEC.toml; e.g. --config to-orbit: rocket thrust, engine "
+                        "area and heat-load limit)")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                   dest="overrides",
+                   help="override one dotted key of the base case (after SPEC.toml's "
+                        "[base.set]); repeatable")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: status, design, payload_lb, W_ratio, "
                         "iterations, inner_solves, ...")
@@ -42,9 +56,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_size(args: argparse.Namespace) -> int:
-    from ..studies.sizing.spec import load_sizing  # noqa: PLC0415
+    if (args.spec is None) == (args.config is None):
+        raise UsageError("give a sizing file SPEC.toml or --config X (the default design of "
+                         "X's mission), not " + ("both" if args.spec else "neither"))
+    if args.spec is not None:
+        from ..studies.sizing.spec import load_sizing  # noqa: PLC0415
 
-    spec = load_sizing(args.spec)             # SizingError (a ConfigError): exit 2
+        spec = load_sizing(args.spec, args.overrides)  # SizingError (a ConfigError): exit 2
+    else:
+        from ..config.loader import load_case  # noqa: PLC0415
+
+        case = load_case(args.config, args.overrides)  # ConfigError: exit 2
     if args.out is not None:
         check_out_target(args.out)
     from ..studies.sizing.optimizer import size  # noqa: PLC0415
@@ -55,9 +77,26 @@ def _run_size(args: argparse.Namespace) -> int:
         if not args.quiet and interrupt.received() is None:
             print(line, file=sys.stderr, flush=True)
 
-    progress(f"sstopt: sizing {spec.name}: {len(spec.variables)} design keys "
-             f"({', '.join(spec.keys)}) ...")
-    result = _interruptible(lambda: size(spec, progress=progress))
+    def work():
+        """``(SizingResult, None)``, or ``(None, the base case's uncertified solution)``."""
+        guess = None
+        s = spec if args.spec is not None else None
+        if s is None:
+            s, guess = _default_spec(case, progress)
+            if s is None:                        # the base case itself has no optimum
+                return None, guess
+        progress(f"sstopt: sizing {s.name}: {len(s.variables)} design keys "
+                 f"({', '.join(s.keys)})"
+                 + (" (the trajectories maximise the payload in orbit)"
+                    if s.base.mission.target == "orbit" else "") + " ...")
+        return size(s, progress=progress, guess=guess), None
+
+    result, failed = _interruptible(work)
+    if result is None:
+        print(f"sstopt: {failed.status}: the base case has no certified optimum, so its "
+              f"heat load cannot centre the design: {' '.join(failed.message.split())}",
+              file=sys.stderr)
+        return EXIT_NOT_OPTIMAL
     written = []
     if args.out is not None:
         from ..io import staged_directory  # noqa: PLC0415
@@ -79,6 +118,25 @@ def _run_size(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_NOT_OPTIMAL
     return EXIT_OK
+
+
+def _default_spec(case, progress):
+    """``(spec, guess)`` of ``--config``: :func:`~sstopt.studies.sizing.spec.default_sizing`,
+    after a solve of the base case when the heat-load range is centred on the heat load
+    its optimum flies (that solve then starts the sizing); ``(None, solution)`` when that
+    solve is not certified."""
+    from ..solvers.driver import solve  # noqa: PLC0415
+    from ..studies.sizing.spec import default_sizing, needs_flown_heat, sizing_case  # noqa: PLC0415
+
+    if not needs_flown_heat(case):
+        return default_sizing(case, case.name), None
+    progress(f"sstopt: solving {case.name} for the heat load its optimum flies (the centre "
+             f"of the heat-load limit's range) ...")
+    base = sizing_case(case)
+    sol = solve(base, method="direct", diagnose=False)
+    if not sol.success:
+        return None, sol
+    return default_sizing(case, case.name, float(sol.summary()["heat_load_BTU_ft2"])), sol
 
 
 def _interruptible(work):

@@ -35,6 +35,10 @@ from dataclasses import dataclass
 EMPTY_WEIGHT_INPUTS: tuple[str, ...] = ("S_ft2", "Ae0_ft2", "W0_lb", "heat_load_BTU_ft2",
                                         "Wf_lb")
 
+#: Names of the inputs of :meth:`EmptyWeight.orbit_payload`, in order (to-orbit mission).
+ORBIT_PAYLOAD_INPUTS: tuple[str, ...] = ("S_ft2", "Ae0_ft2", "W0_lb", "heat_load_BTU_ft2",
+                                         "W_switch_lb", "W_orbit_lb", "thrust_vac_lb")
+
 
 @dataclass(frozen=True)
 class EmptyWeight:
@@ -187,3 +191,18 @@ class EmptyWeight:
         g = ca.Function("dP", [z], [ca.gradient(P, z)])
         vals = g([S_ft2, Ae0_ft2, W0_lb, heat_load_BTU_ft2, Wf_lb])
         return {k: float(vals[i]) for i, k in enumerate(EMPTY_WEIGHT_INPUTS)}
+
+    def orbit_partials(self, S_ft2: float, Ae0_ft2: float, W0_lb: float,
+                       heat_load_BTU_ft2: float, W_switch_lb: float, W_orbit_lb: float,
+                       thrust_vac_lb: float) -> dict[str, float]:
+        """Partial derivatives of :meth:`orbit_payload` w.r.t. each input
+        (:data:`ORBIT_PAYLOAD_INPUTS`), lb per unit of the input; taken by CasADi from
+        the one expression, as :meth:`partials`."""
+        import casadi as ca  # noqa: PLC0415  (only the derivative needs it)
+
+        z = ca.SX.sym("z", len(ORBIT_PAYLOAD_INPUTS))
+        P = self.orbit_payload(*(z[i] for i in range(z.shape[0])))
+        g = ca.Function("dP", [z], [ca.gradient(P, z)])
+        vals = g([S_ft2, Ae0_ft2, W0_lb, heat_load_BTU_ft2, W_switch_lb, W_orbit_lb,
+                  thrust_vac_lb])
+        return {k: float(vals[i]) for i, k in enumerate(ORBIT_PAYLOAD_INPUTS)}

@@ -66,6 +66,17 @@ MIN_PHASE_S = 0.1
 #: for a trajectory that overshoots the orbit's altitude and comes back.
 ALTITUDE_ROOM = 1.5
 
+#: The rocket's constants kept symbolic in the NLP beside the seed's vehicle constants
+#: (``dJ*/dp`` from the multipliers: the switch trade's sensitivities, ``sstopt size``).
+ROCKET_PARAMETERS: tuple[str, ...] = (
+    "vehicle.rocket.thrust_vac_lb",
+    "vehicle.rocket.isp_vac_s",
+    "vehicle.rocket.exit_area_ft2",
+)
+
+#: Every symbolic parameter of the to-orbit NLP (``parameter_names``), in this order.
+ORBIT_PARAMETERS: tuple[str, ...] = (*VEHICLE_PARAMETERS, *ROCKET_PARAMETERS)
+
 
 def insertion_state(case: Case) -> tuple[float, float, float]:
     """``(E ft, h ft, gamma rad)`` at insertion into the case's target orbit.
@@ -99,7 +110,7 @@ def switch_mach(case: Case, x):
 
 
 def _dynamics(case: Case, rocket: bool, n_u: int, coast: bool = False):
-    names = VEHICLE_PARAMETERS
+    names = ORBIT_PARAMETERS
 
     def dynamics(x, u, p):
         eom = phase_eom(with_parameters(case, names, [p[i] for i in range(len(names))]),
@@ -219,15 +230,14 @@ def orbit_problem(case: Case, start=None, insertion: bool = True) -> MultiPhaseP
     payload = m.objective == "max-payload" and start is None
     struct = case.vehicle.structure
     H = m.heat_load_max_BTU_ft2 or 0.0
-    T_vac = case.vehicle.rocket.thrust_vac_lb
-    iS, iA = VEHICLE_PARAMETERS.index("vehicle.aero.S_ft2"), \
-        VEHICLE_PARAMETERS.index("vehicle.propulsion.Ae0_ft2")
+    iS, iA, iT = (ORBIT_PARAMETERS.index(k) for k in (
+        "vehicle.aero.S_ft2", "vehicle.propulsion.Ae0_ft2", "vehicle.rocket.thrust_vac_lb"))
 
     def objective(ends, p):
         W_end = ends[last].xf[IW]
         if payload and insertion:
             return -struct.orbit_payload(p[iS], p[iA], W0, H, ends[PHASE_AIR].xf[IW],
-                                         W_end, T_vac) / W0
+                                         W_end, p[iT]) / W0
         return -W_end / W0
 
     boundary = {}
@@ -237,11 +247,11 @@ def orbit_problem(case: Case, start=None, insertion: bool = True) -> MultiPhaseP
             "boundary_lower": [sw.mach_min], "boundary_upper": [sw.mach_max],
             "boundary_scale": [max(sw.mach_max, 1.0)],
             "boundary_names": ("switch Mach number",)}
-    values = tuple(float(get_dotted(case, n)) for n in VEHICLE_PARAMETERS)
+    values = tuple(float(get_dotted(case, n)) for n in ORBIT_PARAMETERS)
     return MultiPhaseProblem(
         name=f"to-orbit[{case.name}]", phases=tuple(phases), links=tuple(links),
         objective=objective, **boundary,
-        parameter_names=VEHICLE_PARAMETERS, parameter_values=values,
+        parameter_names=ORBIT_PARAMETERS, parameter_values=values,
         structure_key=None, recipe=(orbit_problem, (case, start, insertion)),
         summary=lambda sol: outputs.summary(case, sol),
         derived_outputs=lambda sol: outputs.derived_outputs(case, sol),

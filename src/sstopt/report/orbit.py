@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from ..ascent import case_of
 from ..ascent.limits import IE, IGAMMA, IH
 from ..models.orbit import circular_speed, inertial_velocity
 from ..orbit.plan import PHASE_AIR
@@ -22,7 +23,7 @@ SWITCH_TRADE_PNG = "fig15_switch_trade.png"
 def fig_altitude_velocity(sol, path: str | Path) -> Path:
     """Altitude against inertial and Earth-relative speed over every phase, the circular
     speed ``sqrt(g r)`` of the model's gravity beside them, the switch marked."""
-    case = sol.case
+    case = case_of(sol)
     pl = case.planet
     fig = _new_figure((7.0, 5.0))
     ax = fig.add_subplot()

@@ -23,7 +23,7 @@ from ..ascent import case_of
 from ..io import atomic_write_text, json_safe
 from ..studies.sizing.model import DesignEvaluation, fill_evaluation
 from ..studies.sizing.optimizer import SizingResult
-from ..studies.sizing.spec import DESIGN_KEYS, HEAT_KEY
+from ..studies.sizing.spec import DESIGN_KEYS, HEAT_KEY, ROCKET_DESIGN_KEYS
 from .export import write_trajectory_csv
 from .figures import _new_figure, save_figure
 from .trajectory import trajectory_figures
@@ -44,10 +44,13 @@ def sensitivities_at_optimum(result: SizingResult) -> dict[str, dict[str, float]
     if best is None or best.solution is None:
         return {}
     case = case_of(best.solution)
-    keys = [k for k in DESIGN_KEYS if k != HEAT_KEY or case.mission.heat_load_max_BTU_ft2]
+    keys = [k for k in DESIGN_KEYS if (k != HEAT_KEY or case.mission.heat_load_max_BTU_ft2)
+            and (k not in ROCKET_DESIGN_KEYS or case.mission.target == "orbit")]
     ev = fill_evaluation(DesignEvaluation(design={}, status=best.status, message=""),
                          best.solution, keys)
-    return {k: {"dW_tf": ev.weight_gradient[k], "dpayload": ev.gradient[k]} for k in keys}
+    # the to-orbit trajectory maximises the payload: W(tf)'s derivative is not an optimum's
+    return {k: {"dW_tf": ev.weight_gradient.get(k, math.nan), "dpayload": ev.gradient[k]}
+            for k in keys}
 
 
 def _history_figure(result: SizingResult, path: Path) -> Path:
@@ -99,7 +102,7 @@ def _markdown(result: SizingResult, sens: dict, figures: list[str]) -> str:
     lines += ["", "## Sensitivities at the optimum (from the NLP multipliers)", "",
               "| key | dW(tf)/dkey | dpayload/dkey |", "|---|---|---|"]
     for k, d in sens.items():
-        lines.append(f"| `{k}` | {d['dW_tf']:.6g} | {d['dpayload']:.6g} |")
+        lines.append(f"| `{k}` | {_n(d['dW_tf'], '.6g')} | {_n(d['dpayload'], '.6g')} |")
     lines += ["", "## Design history", "",
               "One row per trajectory solve (evaluation); `iteration` is the SLSQP iteration "
               "it belongs to (0: the start), as in the progress lines of `sstopt size`.", "",
@@ -154,6 +157,10 @@ def write_size_report(result: SizingResult, out: str | Path) -> list[Path]:
     if sol is not None:
         written.append(write_trajectory_csv(sol, out / "trajectory.csv"))
         written += trajectory_figures(sol, out)
+        if case_of(sol).mission.target == "orbit":
+            from .orbit import orbit_figures  # noqa: PLC0415  (to orbit only)
+
+            written += orbit_figures(sol, out)
     figures = [p.name for p in written if p.suffix == ".png"]
     written.append(atomic_write_text(out / "size_report.md", _markdown(result, sens, figures)))
     return written

@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from ..ascent import case_of
 from ..io import atomic_write_text
 from ..solution import Solution
 from .captions import trajectory_captions
@@ -43,7 +44,8 @@ def write_solve_outputs(solution: Solution, summary: Mapping[str, Any], out: Pat
     figures: list[Path] = []
     try:
         figures = trajectory_figures(solution, out)
-        if solution.case is not None and solution.case.mission.target == "orbit":
+        case = case_of(solution)
+        if case is not None and case.mission.target == "orbit":
             from .orbit import orbit_figures  # noqa: PLC0415  (to orbit only)
 
             figures += orbit_figures(solution, out)

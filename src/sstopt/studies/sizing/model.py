@@ -21,7 +21,8 @@ multipliers without re-solving (the envelope theorem):
   multiplier (``Solution.constraint_multipliers["Q"]``; zero when inactive).
 
 The payload's own partials (structure, engine, thermal protection, tanks)
-are added from the empty-weight model.
+are added from the empty-weight model.  The to-orbit mission's design point is
+:mod:`sstopt.studies.sizing.orbit`.
 """
 
 from __future__ import annotations
@@ -205,8 +206,13 @@ class SizingModel:
 
 
 def fill_evaluation(ev: DesignEvaluation, sol: Solution, keys) -> DesignEvaluation:
-    """Payload, outputs and gradients of an optimal solution into ``ev``."""
+    """Payload, outputs and gradients of an optimal solution into ``ev`` (the to-orbit
+    mission's: :func:`~sstopt.studies.sizing.orbit.fill_orbit_evaluation`)."""
     case = case_of(sol)
+    if case.mission.target == "orbit":
+        from .orbit import fill_orbit_evaluation  # noqa: PLC0415  (to orbit only)
+
+        return fill_orbit_evaluation(ev, sol, keys)
     Wf = float(sol.x[IW, -1])
     W0 = float(case.vehicle.W0_lb)
     ev.payload_lb, ev.breakdown = payload_of(case, Wf)

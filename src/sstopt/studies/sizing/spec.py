@@ -16,7 +16,14 @@ A sizing file is TOML, in the style of the sweep files::
     "vehicle.propulsion.Ae0_ft2" = { min = 600, max = 1000 }
     "mission.heat_load_max_BTU_ft2" = { min = 2.1e5, max = 2.8e5, start = 2.48e5 }
 
-``start`` defaults to the base case's value (clipped into the range).  The
+``start`` defaults to the base case's value (clipped into the range).  With
+``mission.target = "orbit"`` (the to-orbit mission, e.g. ``config = "to-orbit"``) the
+payload is the payload in orbit and the trajectory of every design maximises it
+(``mission.objective`` is set to ``"max-payload"``: the payload depends on the switch
+weight as well as on the weight in orbit, so only the payload-optimal trajectory gives its
+gradient from the multipliers); the rocket's keys (:data:`ROCKET_DESIGN_KEYS`) are then
+design keys too.  :func:`default_sizing` is the design of ``sstopt size --config X``
+(no sizing file).  The
 KKT residual is measured on the design scaled to [0, 1] over each range, in
 units of the base gross weight ``W0``: ``kkt_tol = 1e-5`` accepts a
 projected payload gradient of 3 lb per full range on the baseline.
@@ -38,12 +45,14 @@ from typing import Any
 
 from ...ascent import VEHICLE_PARAMETERS
 from ...config.case import Case
-from ...config.loader import CONFIG_KEYS, ConfigError, case_with, load_case
+from ...config.loader import CONFIG_KEYS, ConfigError, case_with, load_case, parse_override
 from ...dotted import get_dotted
 from ...io import read_input_text
+from ...orbit.mission import ROCKET_PARAMETERS
 
-__all__ = ["DESIGN_KEYS", "DesignVariable", "SizingError", "SizingSpec", "load_sizing",
-           "parse_sizing"]
+__all__ = ["DEFAULT_SPANS", "DESIGN_KEYS", "ROCKET_DESIGN_KEYS", "DesignVariable",
+           "SizingError", "SizingSpec", "default_sizing", "load_sizing", "needs_flown_heat",
+           "parse_sizing", "sizing_case"]
 
 #: Keys a design may vary: the vehicle constants that stay symbolic in the NLP
 #: (gradient from the parametric multipliers), the gross weight (gradient from
@@ -51,7 +60,21 @@ __all__ = ["DESIGN_KEYS", "DesignVariable", "SizingError", "SizingSpec", "load_s
 #: terminal heat-load multiplier).
 HEAT_KEY = "mission.heat_load_max_BTU_ft2"
 W0_KEY = "vehicle.W0_lb"
-DESIGN_KEYS: tuple[str, ...] = (*VEHICLE_PARAMETERS, W0_KEY, HEAT_KEY)
+#: The rocket's keys, symbolic in the to-orbit NLP: design keys of the to-orbit mission only.
+ROCKET_DESIGN_KEYS: tuple[str, ...] = ROCKET_PARAMETERS
+DESIGN_KEYS: tuple[str, ...] = (*VEHICLE_PARAMETERS, *ROCKET_DESIGN_KEYS, W0_KEY, HEAT_KEY)
+
+#: The design of ``sstopt size --config X`` (:func:`default_sizing`): key -> range as
+#: multiples ``(min, max)`` of the case's value, by mission target.  The heat-load limit is
+#: added when the thermal protection is sized for it (``tps_lb_per_BTU > 0``), over
+#: :data:`HEAT_SPAN` times the case's limit (or, without one, the heat load its own optimum
+#: flies).
+DEFAULT_SPANS: dict[str, dict[str, tuple[float, float]]] = {
+    "point": {"vehicle.propulsion.Ae0_ft2": (0.75, 1.25)},
+    "orbit": {"vehicle.rocket.thrust_vac_lb": (0.5, 1.5),
+              "vehicle.propulsion.Ae0_ft2": (0.75, 1.25)},
+}
+HEAT_SPAN: tuple[float, float] = (0.7, 1.25)
 
 _TOP = ("size", "base", "design")
 _SIZE_KEYS = ("name", "max_iter", "kkt_tol")
@@ -98,16 +121,22 @@ class SizingSpec:
         return [v.key for v in self.variables]
 
 
-def load_sizing(path: str | Path) -> SizingSpec:
-    """Read and validate a sizing file (see the module docstring); raises :class:`SizingError`."""
+def load_sizing(path: str | Path, overrides=()) -> SizingSpec:
+    """Read and validate a sizing file (see the module docstring; ``overrides`` as
+    :func:`parse_sizing`'s); raises :class:`SizingError`."""
     p = Path(path)
     text = read_input_text(p, "sizing file", SizingError)
-    return parse_sizing(text, source_path=str(p), base_dir=p.parent, default_name=p.stem)
+    return parse_sizing(text, source_path=str(p), base_dir=p.parent, default_name=p.stem,
+                        overrides=overrides)
 
 
 def parse_sizing(text: str, *, source_path: str = "", base_dir: str | Path | None = None,
-                 default_name: str = "size") -> SizingSpec:
-    """Validate the TOML ``text`` of a sizing file; raises :class:`SizingError`."""
+                 default_name: str = "size", overrides=()) -> SizingSpec:
+    """Validate the TOML ``text`` of a sizing file; raises :class:`SizingError`.
+
+    ``overrides`` (``KEY=VALUE`` strings, as ``--set``) apply to the base case after its
+    ``[base.set]``.
+    """
     where = f"sizing file {source_path!r}" if source_path else "sizing file"
 
     def fail(key: str, msg: str) -> SizingError:
@@ -135,6 +164,9 @@ def parse_sizing(text: str, *, source_path: str = "", base_dir: str | Path | Non
             or not 0 < kkt_tol < 1):
         raise fail("size.kkt_tol", f"= {kkt_tol!r} must be a number in (0, 1)")
     base = _base_case(data.get("base", {}), base_dir, fail)
+    if overrides:                    # ConfigError: one line naming the key
+        base = case_with(base, dict(parse_override(t) for t in overrides))
+    base = sizing_case(base, fail)
     design = data.get("design")
     if not isinstance(design, dict) or not design:
         raise fail("design", "needs at least one design key = { min = ..., max = ... }; "
@@ -142,13 +174,71 @@ def parse_sizing(text: str, *, source_path: str = "", base_dir: str | Path | Non
     flat = _flatten_ranges(design)
     variables = tuple(_variable(k, v, base, fail) for k, v in flat.items())
     _check_heat_sizing(base, [v.key for v in variables], fail)
-    objective = getattr(base.mission, "objective", "max-final-weight")
+    return SizingSpec(name=name.strip(), base=base, variables=variables, max_iter=max_iter,
+                      kkt_tol=float(kkt_tol), source_path=source_path)
+
+
+def sizing_case(base: Case, fail=None) -> Case:
+    """The base case with the objective the sizing's trajectories fly (see the module
+    docstring): the to-orbit mission maximises the payload in orbit, a point target the
+    final weight (any other objective is refused: :class:`SizingError`, or ``fail(key,
+    message)``'s error)."""
+    if fail is None:
+        def fail(key: str, msg: str) -> SizingError:
+            return SizingError(f"{key} {msg}", key=key)
+    if base.mission.target == "orbit":
+        return case_with(base, {"mission.objective": "max-payload"})
+    objective = base.mission.objective
     if objective != "max-final-weight":
         raise fail("base.set.mission.objective", f"= {objective!r}: sizing maximises the "
                    f"payload, whose gradient comes from the maximum-final-weight ascent; "
                    f"use mission.objective = \"max-final-weight\"")
-    return SizingSpec(name=name.strip(), base=base, variables=variables, max_iter=max_iter,
-                      kkt_tol=float(kkt_tol), source_path=source_path)
+    return base
+
+
+def needs_flown_heat(case: Case) -> bool:
+    """True when :func:`default_sizing` needs the heat load ``case``'s optimum flies: the
+    thermal protection is sized for a heat-load limit that the case does not set."""
+    return (case.vehicle.structure.tps_lb_per_BTU > 0
+            and case.mission.heat_load_max_BTU_ft2 is None)
+
+
+def default_sizing(case: Case, name: str, flown_heat_BTU_ft2: float | None = None
+                   ) -> SizingSpec:
+    """The sizing of ``sstopt size --config X``: the keys of :data:`DEFAULT_SPANS` for the
+    case's mission target over those multiples of the case's values (start: the case's),
+    and the heat-load limit when the thermal protection is sized for it.
+
+    Parameters
+    ----------
+    case : Case
+        The validated base case.
+    name : str
+        The sizing's label.
+    flown_heat_BTU_ft2 : float, optional
+        The heat load the case's optimum flies, BTU/ft^2: the centre of the heat-load
+        range when :func:`needs_flown_heat` (required then).
+    """
+    def fail(key: str, msg: str) -> SizingError:
+        return SizingError(f"sstopt size --config {name}: {key}: {msg}", key=key)
+
+    base = sizing_case(case, fail)
+    spans = dict(DEFAULT_SPANS[base.mission.target])
+    centre = {k: float(get_dotted(base, k)) for k in spans}
+    if base.vehicle.structure.tps_lb_per_BTU > 0:
+        limit = base.mission.heat_load_max_BTU_ft2
+        if limit is None:
+            if flown_heat_BTU_ft2 is None:
+                raise ValueError("default_sizing: the case sets no heat-load limit: pass the "
+                                 "heat load its optimum flies (needs_flown_heat)")
+            limit = float(flown_heat_BTU_ft2)
+            base = case_with(base, {HEAT_KEY: limit})
+        spans[HEAT_KEY] = HEAT_SPAN
+        centre[HEAT_KEY] = float(limit)
+    variables = tuple(
+        _variable(k, {"min": lo * centre[k], "max": hi * centre[k], "start": centre[k]},
+                  base, fail) for k, (lo, hi) in spans.items())
+    return SizingSpec(name=name, base=base, variables=variables)
 
 
 def _check_keys(table: Mapping[str, Any], allowed, prefix: str, fail) -> None:
@@ -210,6 +300,10 @@ def _variable(key: str, rng: Any, base: Case, fail) -> DesignVariable:
         what = "is a configuration key but not a design key" if key in CONFIG_KEYS else \
             "is not a configuration key"
         raise fail(pkey, f"{what}; design keys: {', '.join(DESIGN_KEYS)}")
+    if key in ROCKET_DESIGN_KEYS and base.mission.target != "orbit":
+        raise fail(pkey, "is a key of the rocket phases: a design key of the to-orbit "
+                         "mission only (mission.target = \"orbit\", e.g. base.config = "
+                         "\"to-orbit\")")
     if not isinstance(rng, dict):
         raise fail(pkey, "must be a range { min = ..., max = ... }")
     _check_keys(rng, _RANGE_KEYS, f"{pkey}.", fail)
