@@ -37,12 +37,58 @@ def test_forced_switch_at_the_seeds_end_point_is_the_seeds_problem():
     assert air.phases[PHASE_AIR].x[3, -1] / W0 == pytest.approx(seed.x[3, -1] / W0, abs=1e-8)
 
 
-def test_the_orbit_is_reached_and_the_rocket_equation_holds():
+@pytest.fixture(scope="module")
+def preset():
+    case = load_case("to-orbit")
+    return case, _certified(sstopt.solve(case))     # the case's problem has phases: direct
+
+
+def _inertial(case, x):
+    """``(r, |v|, gamma)`` of the planar state ``x`` in the inertial frame, from Cartesian
+    vectors: position ``r e_x``, velocity the Earth-relative one (``V sin gamma`` along
+    ``e_x``, ``V cos gamma`` east along ``e_y``) plus ``omega x r`` (``omega`` along
+    ``e_z``); the flight-path angle from ``r . v = |r| |v| sin gamma``."""
+    pl = case.planet
+    r_vec = np.array([pl.R_e_ft + x[1], 0.0, 0.0])
+    V = float(case.eom.speed(x[0], x[1]))
+    v_rel = V * np.array([math.sin(x[2]), math.cos(x[2]), 0.0])
+    v = v_rel + np.cross([0.0, 0.0, pl.omega_rad_s], r_vec)
+    r, vn = np.linalg.norm(r_vec), np.linalg.norm(v)
+    return r, vn, math.asin(float(r_vec @ v) / (r * vn))
+
+
+def test_insertion_is_stated_in_the_inertial_frame(preset):
+    """`orbit` / `coast_end` (and their re-simulated twins) give radius, inertial speed and
+    flight-path angle as an independent Cartesian computation from the states does; at
+    insertion they are the circular orbit's, at the coast's end nearly its apoapsis."""
+    case, sol = preset
+    s = orbit_summary(case, sol)
+    resim = resimulate_chain(case, sol)
+    mu = case.planet.g_fps2 * case.planet.R_e_ft**2
+    h = case.mission.orbit.altitude_ft
+    for key, x in (("orbit", sol.phases["circularise"].x[:, -1]),
+                   ("coast_end", sol.phases["coast"].x[:, -1]),
+                   ("orbit_resimulated", resim["circularise"]),
+                   ("coast_end_resimulated", resim["coast"])):
+        r, v, gam = _inertial(case, x)
+        rec = s[key]
+        assert rec["r_ft"] == pytest.approx(r, rel=1e-12), key
+        assert rec["v_inertial_fps"] == pytest.approx(v, rel=1e-12), key
+        assert math.radians(rec["gamma_inertial_deg"]) == pytest.approx(gam, abs=1e-12), key
+    ins = s["orbit_resimulated"]
+    assert ins["r_ft"] == pytest.approx(case.planet.R_e_ft + h, rel=1e-5)
+    assert ins["v_inertial_fps"] == pytest.approx(math.sqrt(mu / ins["r_ft"]), rel=1e-5)
+    assert abs(ins["gamma_inertial_deg"]) < 1e-3
+    coast = s["coast_end_resimulated"]
+    assert coast["apogee_ft"] == pytest.approx(h, rel=1e-3)     # the coast ends near apoapsis
+    assert coast["v_inertial_fps"] < math.sqrt(mu / coast["r_ft"])   # before circularising
+
+
+def test_the_orbit_is_reached_and_the_rocket_equation_holds(preset):
     """The preset's optimum: the osculating orbit of the independently re-simulated final
     state is the target within 0.1 %; the propellant burned is the rocket equation's for
     the integrated ideal velocity increment."""
-    case = load_case("to-orbit")
-    sol = _certified(sstopt.solve(case))       # the case's problem has phases: direct
+    case, sol = preset
     assert sol.checks["durations_at_lower_bound"] == ["burn"]    # the switch needs no burn
     s = orbit_summary(case, sol)
     names = list(sol.phases)
@@ -61,18 +107,50 @@ def test_the_orbit_is_reached_and_the_rocket_equation_holds():
     assert abs(dv["balance"]) < 1e-3 * dv["ideal"] + 1.0
 
 
-@pytest.mark.slow
-def test_forced_switch_with_insertion_burns_the_rocket_equations_propellant():
-    case = load_case("to-orbit", SEED_PLANET + FORCED_25)
+#: Configurations where a forced switch at Mach 25 and 200,000 ft can reach the orbit: with
+#: the preset's planet (inverse-square gravity, the Earth's rotation) the switch's energy
+#: height (9.903e6 ft) is above the 100 nmi orbit's (9.547e6 ft), which the rocket, adding
+#: energy only, cannot reach (docs/model.md section 10.5); a 1.5e6 ft orbit's is 9.930e6 ft.
+#: The seed's planet (constant gravity, no centrifugal terms) puts the 100 nmi orbit at
+#: 1.013e7 ft, above the switch.
+FORCED_25_FEASIBLE = {
+    "preset planet, 1.5e6 ft orbit": ["mission.orbit.altitude_ft=1.5e6"],
+    "seed planet, 100 nmi orbit": SEED_PLANET,
+}
+
+
+@pytest.mark.parametrize("label", [
+    "preset planet, 1.5e6 ft orbit",
+    pytest.param("seed planet, 100 nmi orbit", marks=pytest.mark.slow)])
+def test_forced_switch_with_insertion_burns_the_rocket_equations_propellant(label):
+    """Forced switch at Mach 25, 200,000 ft with the insertion phases: the switch weight is
+    the air-breathing phase's alone, the mass in orbit is below it, and the difference is
+    the rocket equation's for the reported velocity increment (its quadrature of
+    ``g0 eta T_vac / W`` over the burns), in a configuration where the orbit is above the
+    switch's energy (:data:`FORCED_25_FEASIBLE`)."""
+    case = load_case("to-orbit", FORCED_25_FEASIBLE[label] + FORCED_25)
     sol = _certified(sstopt.solve(orbit_problem(case), method="direct"))
     s = orbit_summary(case, sol)
     air = sstopt.solve(orbit_problem(case, insertion=False), method="direct")
+    assert s["switch"]["mach"] == pytest.approx(25.0, rel=1e-9)
+    assert s["switch"]["h_ft"] == pytest.approx(2e5, rel=1e-9)
     assert s["switch"]["W_lb"] == pytest.approx(air.phases[PHASE_AIR].x[3, -1], rel=1e-3)
     W_sw, W_orb = s["switch"]["W_lb"], s["W_orbit_lb"]
     assert W_orb < W_sw
     c = case.vehicle.rocket.exhaust_speed_fps(case.planet.g_fps2)
     assert W_orb == pytest.approx(W_sw * math.exp(-s["delta_v_fps"]["ideal_integral"] / c),
-                                  rel=1e-4)
+                                  rel=1e-6)
+
+
+def test_forced_switch_at_mach_25_cannot_reach_the_preset_orbit():
+    """With the preset's planet the 100 nmi orbit's energy is below the switch's: the
+    insertion is infeasible (why the switch trade stops at Mach 24)."""
+    from sstopt.orbit.mission import insertion_state
+
+    case = load_case("to-orbit", FORCED_25)
+    h = 2e5
+    V = 25.0 * float(case.atmosphere.sound_speed(h))
+    assert float(case.eom.energy_height(h, V)) > 1.03 * insertion_state(case)[0]
 
 
 def _rocket_losses(case, sol, n=4001):
@@ -143,3 +221,19 @@ def test_coast_and_circularise_approach_hohmann_as_thrust_grows():
         hohmann = sum(hohmann_delta_v(pl, h1, h2))
         excess.append(ideal / hohmann - 1.0)
     assert 0.0 < excess[1] < excess[0] < 1e-4
+
+
+def test_solve_out_draws_every_phase_and_the_altitude_velocity_figure(preset, tmp_path,
+                                                                    capsys):
+    """`sstopt solve --out` of a to-orbit answer: Figures 5, 7-11 with the phases marked,
+    fig14 with its caption, no plotting warning."""
+    from sstopt.report.solve import write_solve_outputs
+    from sstopt.report.trajectory import TRAJECTORY_FIGURES
+
+    case, sol = preset
+    written = {p.name for p in write_solve_outputs(sol, sol.summary(), tmp_path)}
+    assert "warning" not in capsys.readouterr().err
+    assert {*TRAJECTORY_FIGURES, "fig14_altitude_velocity.png"} <= written
+    assert len(sol.phase_boundaries) == 3          # the marks: switch, coast, circularise
+    md = (tmp_path / "report.md").read_text()
+    assert "fig14_altitude_velocity.png" in md and "circular speed" in md

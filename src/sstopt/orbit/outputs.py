@@ -99,8 +99,14 @@ def switch_point(case: Case, sol) -> dict[str, float]:
 
 
 def orbit_record(case: Case, x) -> dict[str, float]:
-    """The osculating orbit of the state ``x``: perigee, apogee (ft), inclination (deg),
-    eccentricity, and the inertial speed (ft/s) and flight-path angle (deg)."""
+    """The state ``x`` in the planet's inertial frame and its osculating orbit.
+
+    The planar model flies due east in the equatorial plane: ``r_ft`` is the radius
+    ``R_e + h``, ``v_inertial_fps`` the inertial speed (the Earth-relative velocity plus
+    ``omega r`` eastward), ``gamma_inertial_deg`` the inertial flight-path angle
+    ``atan2(v_r, v_h)``; with them the osculating two-body orbit's perigee and apogee
+    altitudes (ft), inclination (deg) and eccentricity.
+    """
     o = osculating_orbit(case.planet, float(x[IH]), float(case.eom.speed(x[IE], x[IH])),
                          float(x[IGAMMA]))
     return {"perigee_ft": float(o.perigee_ft), "apogee_ft": float(o.apogee_ft),
@@ -285,9 +291,13 @@ def orbit_summary(case: Case, sol) -> dict[str, Any]:
         "delta_v_fps": delta_v_budget(case, sol),
     }
 
+    if PHASE_COAST in sol.phases:
+        out["coast_end"] = orbit_record(case, sol.phases[PHASE_COAST].x[:, -1])
     try:
-        resim = resimulate_chain(case, sol)[names[-1]]
-        out["orbit_resimulated"] = orbit_record(case, resim)
+        resim = resimulate_chain(case, sol)
+        out["orbit_resimulated"] = orbit_record(case, resim[names[-1]])
+        if PHASE_COAST in resim:
+            out["coast_end_resimulated"] = orbit_record(case, resim[PHASE_COAST])
     except RuntimeError as exc:
         out["orbit_resimulated"] = {"error": str(exc)}
     return json_safe(out)

@@ -122,7 +122,8 @@ def model_captions(labels) -> dict[str, str]:
 def study_captions(base: Mapping[str, Solution], results: Mapping[str, Any],
                    heat_labels: Mapping[str, str], config_labels: Mapping[str, str]
                    ) -> dict[str, str]:
-    """Captions of every figure of ``sstopt reproduce`` (Figures 2-13).
+    """Captions of every figure of ``sstopt reproduce`` (Figures 2-13, and 15 with the
+    switch trade).
 
     Parameters
     ----------
@@ -160,4 +161,8 @@ def study_captions(base: Mapping[str, Solution], results: Mapping[str, Any],
         f"per heat-load limit, {frontier}up to the unconstrained optimum{dotted}.  Read the "
         f"payload each BTU/ft^2 of allowed heat load buys: steep near the frontier, flat near "
         f"the unconstrained optimum.")
+    if "switch_trade" in results:
+        from .orbit import SWITCH_TRADE_PNG, trade_caption  # noqa: PLC0415  (to orbit only)
+
+        captions[SWITCH_TRADE_PNG] = trade_caption(results["switch_trade"])
     return captions

@@ -51,6 +51,20 @@ def fig_altitude_velocity(sol, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
+def orbit_captions(sol) -> dict[str, str]:
+    """Captions of :func:`orbit_figures`' figures (name -> caption) for ``sol``."""
+    case = case_of(sol)
+    h = case.mission.orbit.altitude_ft if case is not None else float("nan")
+    return {ALTITUDE_VELOCITY_PNG: (
+        f"Altitude against speed over every phase of the to-orbit flight "
+        f"({', '.join(sol.phases)}): inertial speed (solid; the Earth-relative velocity plus "
+        f"omega r eastward, the planar model flying east in the equatorial plane) and "
+        f"Earth-relative speed (dotted), the circular speed sqrt(g r) of the model's gravity "
+        f"(dashed) and the switch from scramjet to rocket (star).  Read how close the "
+        f"scramjet comes to orbital speed before the switch, and the insertion where the "
+        f"inertial curve meets the circular speed at the orbit's {h:,.0f} ft.")}
+
+
 def orbit_figures(sol, out: str | Path) -> list[Path]:
     """The figures a to-orbit solve adds to ``sstopt solve --out``
     (:data:`ALTITUDE_VELOCITY_PNG`)."""
@@ -82,6 +96,21 @@ def fig_switch_trade(trade: Mapping[str, Any], path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
+def trade_caption(trade: Mapping[str, Any]) -> str:
+    """The caption of :data:`SWITCH_TRADE_PNG` for ``trade``."""
+    pts = trade["points"]
+    ok = sum(bool(p["certified"]) for p in pts)
+    machs = [p["mach_forced"] for p in pts]
+    span = f"Mach {min(machs):g} to {max(machs):g}" if machs else "no point"
+    return (f"The to-orbit preset's weight in orbit W_orbit/W0 (100 nmi circular) against a "
+            f"forced switch Mach number from scramjet to rocket ({span}, {ok} of "
+            f"{len(pts)} forced points certified; hollow markers: not certified), the switch "
+            f"altitude free up to 200,000 ft, and the free optimum (star).  Read what an "
+            f"earlier hand-over to the rocket costs in this model: every lower switch puts "
+            f"less in orbit, since the model's scramjet is more efficient than the 452 s "
+            f"rocket at every Mach number.")
+
+
 def write_trade_figure(trade: Mapping[str, Any], out) -> list:
     """Draw :func:`fig_switch_trade` into ``out``; the paths written."""
     return [fig_switch_trade(trade, Path(out) / SWITCH_TRADE_PNG)]
@@ -90,11 +119,65 @@ def write_trade_figure(trade: Mapping[str, Any], out) -> list:
 def trade_figure_node(out) -> dict:
     """The trade's figure as a node of the study's graph (after every trade solve)."""
     from ..studies.parallel import Node  # noqa: PLC0415
-    from ..studies.switch_trade import switch_trade, trade_nodes  # noqa: PLC0415
+    from ..studies.switch_trade import TRADE_NODE, switch_trade  # noqa: PLC0415
 
-    deps = tuple(trade_nodes())
     return {"fig:switch_trade": Node(write_trade_figure, lambda v: (switch_trade(v), out),
-                                     deps, 0.1, "figures")}
+                                     (TRADE_NODE,), 0.1, "figures")}
+
+
+#: Published references of the physical-sanity paragraph (docs/model.md section 10.6):
+#: the dynamic-pressure corridor of air-breathing hypersonic flight, psf (Heiser and Pratt,
+#: *Hypersonic Airbreathing Propulsion*, AIAA 1994, ch. 1), and the highest Mach number
+#: flown on a scramjet (X-43A, 16 November 2004, NASA Dryden fact sheet).
+CORRIDOR_PSF: tuple[float, float] = (500.0, 2000.0)
+#: An S4 analogue below this (lb per percent of the heat load) is zero: no active limit.
+S4_ZERO = 1e-2
+SCRAMJET_MACH_FLOWN = 9.7
+
+
+def seed_end_dynamic_pressure() -> dict[str, float]:
+    """Dynamic pressure (psf) at the seed's end point, Mach 25 at 200,000 ft, in the
+    model's exponential atmosphere and in the U.S. 1976 one (the same speed, and the
+    1976's own Mach 25), from the project's atmosphere models."""
+    from ..config.loader import load_case  # noqa: PLC0415
+
+    h = 2.0e5
+    exp = load_case("baseline").atmosphere
+    us = load_case("baseline", ['atmosphere.model="us1976"']).atmosphere
+    V = 25.0 * float(exp.sound_speed(h))
+    return {"exponential_psf": 0.5 * float(exp.density(h)) * V**2,
+            "us1976_psf": 0.5 * float(us.density(h)) * V**2,
+            "us1976_mach25_psf": 0.5 * float(us.density(h)) * (25.0 * float(us.sound_speed(h)))**2}
+
+
+def sanity_paragraph(trade: Mapping[str, Any]) -> str:
+    """The report's physical-sanity paragraph: the switch against the state of the art."""
+    f = trade["free"]
+    qs = [p["switch_q_psf"] for p in trade["points"] if p.get("switch_q_psf") is not None]
+    q = seed_end_dynamic_pressure()
+    lo, hi = CORRIDOR_PSF
+    free_q, mach = f.get("switch_q_psf"), f.get("switch_mach")
+    where = ("n/a" if mach is None else
+             f"{mach:.2f}, {mach / SCRAMJET_MACH_FLOWN:.1f} times the highest Mach number "
+             f"flown on a scramjet (X-43A, Mach {SCRAMJET_MACH_FLOWN:g})")
+    text = (f"Physical sanity (docs/model.md section 10.6, with sources): the free optimum "
+            f"switches at Mach {where}, "
+            f"at a dynamic pressure of "
+            + ("n/a" if free_q is None else f"{free_q:.0f} psf")
+            + f", below the {lo:.0f}-{hi:.0f} psf corridor of air-breathing hypersonic "
+            f"flight (Heiser and Pratt 1994)")
+    if qs:
+        text += (f"; the forced switches fly {min(qs):.0f} to {max(qs):.0f} psf there, "
+                 f"below it too")
+    text += (f". The model's scramjet keeps its thrust at any altitude (thrust proportional "
+             f"to the static pressure times a coefficient growing with Mach): it is "
+             f"optimistic by more than an order of magnitude at the switch. At the seed's "
+             f"end point (Mach 25, 200,000 ft) the model's exponential atmosphere gives "
+             f"q = {q['exponential_psf']:.1f} psf, the U.S. 1976 atmosphere "
+             f"{q['us1976_psf']:.1f} psf at the same speed ({q['us1976_mach25_psf']:.1f} psf "
+             f"at its own Mach 25): the model's air is thinner there by "
+             f"{100 * (1 - q['exponential_psf'] / q['us1976_psf']):.0f} %.")
+    return text
 
 
 def trade_blocks(trade: Mapping[str, Any]) -> list[tuple[str, Any]]:
@@ -112,8 +195,10 @@ def trade_blocks(trade: Mapping[str, Any]) -> list[tuple[str, Any]]:
                  num(f["W_orbit_ratio"], ".5f"), num(f["payload_orbit_lb"], ",.0f"),
                  num(f["switch_h_ft"], ",.0f"), num(f["switch_q_psf"], ".0f"),
                  num(f["rocket_ideal_dv_fps"], ",.0f")])
-    sens = [[k, num(v, ".4g"), num(f.get("dlnW_orbit_dlnp", {}).get(k), ".4g")]
+    sens = [[k, num(v, ".4g"), num(f.get("dlnW_orbit_dlnp", {}).get(k), ".4g"),
+             num(f.get("S_lb_per_percent", {}).get(k), ",.1f")]
             for k, v in (f.get("dW_orbit_dp") or {}).items()]
+    s4 = f.get("S4_Q_local_lb_per_percent")
     return [
         ("h", "To orbit: the switch trade (preset to-orbit)"),
         ("p", "Mass in orbit (100 nmi circular) against a forced switch Mach number from "
@@ -122,7 +207,15 @@ def trade_blocks(trade: Mapping[str, Any]) -> list[tuple[str, Any]]:
         ("table", (["switch Mach", "status", "W_orbit/W0", "payload (lb)",
                          "switch h (ft)", "switch q (psf)", "rocket ideal dv (ft/s)"], rows)),
         ("p", "Sensitivity of the mass in orbit at the free optimum to the seed's vehicle "
-                   "constants, from the NLP's multipliers (dW_orbit/dp = -W0 dJ*/dp)."),
-        ("table", (["constant p", "dW_orbit/dp (lb per unit)", "dln W_orbit / dln p"],
-                        sens)),
+                   "constants and the rocket's, from the NLP's multipliers (dW_orbit/dp = -W0 "
+                   "dJ*/dp); per percent of p it is the form of the seed's S1-S4 (lb in orbit "
+                   "per percent: S1's L/D is CD0's, S2's T/W that of C1, Ae0 and the rocket "
+                   "thrust, S3's SFC that of C3_per_ft and the specific impulse). The heat "
+                   "load's (S4) from the costate of Q: "
+                   f"{num(s4, ',.1f')} lb per percent of the flown heat load"
+                   + (" (zero up to the NLP's tolerance: no heat-load limit is active)."
+                      if s4 is not None and abs(s4) < S4_ZERO else ".")),
+        ("table", (["constant p", "dW_orbit/dp (lb per unit)", "dln W_orbit / dln p",
+                    "lb per percent of p"], sens)),
+        ("p", sanity_paragraph(trade)),
     ]

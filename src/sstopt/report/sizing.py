@@ -136,6 +136,10 @@ def _captions(result: SizingResult) -> dict[str, str]:
     if sol is not None:
         label = f"the design found ({default_label(sol)}, status {result.status})"
         out.update(trajectory_captions({label: sol}))
+        if case_of(sol).mission.target == "orbit":
+            from .orbit import orbit_captions  # noqa: PLC0415  (to orbit only)
+
+            out.update(orbit_captions(sol))
     return out
 
 

@@ -67,6 +67,11 @@ def write_solve_report(solution: Solution, summary: Mapping[str, Any], out: Path
 
     label = default_label(solution)
     captions = trajectory_captions({label: solution})
+    case = case_of(solution)
+    if case is not None and case.mission.target == "orbit":
+        from .orbit import orbit_captions  # noqa: PLC0415  (to orbit only)
+
+        captions.update(orbit_captions(solution))
     rows = [line.split("  ", 1) for line in format_summary(summary).splitlines()]
     blocks = [Block("h", f"sstopt solve: {label}", 1),
               Block("table", (["quantity", "value"],
