@@ -15,6 +15,9 @@ import pytest
 from sstopt.cli import main
 from sstopt.studies.matrix import CONFIGS
 
+#: The switch trade's points of the study run here (the full trade is a slow test).
+TRADE_POINTS = (8, 22)
+
 TOP_KEYS = ("table1", "table2", "sensitivities", "table3", "table4",
             "efficiency_sensitivities", "timing_s")
 
@@ -27,7 +30,9 @@ def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
-        code = main(["reproduce", "--out", str(out), "--jobs", "2", "--quiet"])
+        # the switch trade's CLI path on two points, one of each chain of warm starts
+        code = main(["reproduce", "--out", str(out), "--jobs", "2", "--quiet",
+                     "--switch-trade-points", ",".join(map(str, TRADE_POINTS))])
     results = json.loads((out / "results.json").read_text())
     STDOUT[out] = printed.getvalue()
     return code, out, results
@@ -226,6 +231,28 @@ def test_report_html_renders_in_headless_chromium(study, tmp_path):
     assert m, dom[:300]
     assert int(m.group(1)) == int(m.group(2)) == len(r["figures"])
     assert not math.isnan(float(m.group(1)))
+
+
+def test_switch_trade_is_in_the_results_report_and_figure(study):
+    """`--switch-trade-points 8,22`: both forced points and the free optimum certified, each
+    forced switch below the free optimum's mass in orbit, the sensitivities to every
+    parameter of the to-orbit NLP, the table, the physical-sanity paragraph and fig15."""
+    from sstopt.orbit.mission import ORBIT_PARAMETERS
+
+    code, out, r = study
+    assert code == 0
+    trade = r["switch_trade"]
+    assert [p["mach_forced"] for p in trade["points"]] == list(map(float, TRADE_POINTS))
+    free = trade["free"]
+    assert free["certified"] and all(p["certified"] for p in trade["points"])
+    for p in trade["points"]:
+        assert p["switch_mach"] == pytest.approx(p["mach_forced"], rel=1e-6)
+        assert p["W_orbit_ratio"] < free["W_orbit_ratio"]
+    assert trade["points"][0]["W_orbit_ratio"] < trade["points"][1]["W_orbit_ratio"]
+    assert set(free["dW_orbit_dp"]) == set(ORBIT_PARAMETERS) == set(free["S_lb_per_percent"])
+    md = (out / "report.md").read_text()
+    assert "To orbit: the switch trade" in md and "Physical sanity" in md
+    assert "fig15_switch_trade.png" in r["figures"]
 
 
 def test_report_figure_files_exist(study):
