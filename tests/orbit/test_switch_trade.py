@@ -124,3 +124,26 @@ def test_solve_json_has_the_to_orbit_fields():
     assert set(s["delta_v_fps"]) >= {"ideal", "gravity_loss", "drag_loss", "steering_loss"}
     assert s["W_orbit_ratio"] == s["W_ratio"]
     assert s["checks"]["minimum_principle"]["junctions"]
+
+
+@pytest.mark.slow
+def test_reproduce_switch_trade_end_to_end(tmp_path, capsys):
+    """`sstopt reproduce --switch-trade`: at least 8 certified forced points between Mach 8
+    and 25 beside the certified free optimum, each below it and falling with the switch
+    Mach number, the table and fig15 in the report; an uncertified point is named on stderr
+    and makes the exit status 1."""
+    out = tmp_path / "out"
+    code = main(["reproduce", "--out", str(out), "--jobs", "2", "--quiet", "--switch-trade"])
+    err = capsys.readouterr().err
+    trade = json.loads((out / "results.json").read_text())["switch_trade"]
+    pts, free = trade["points"], trade["free"]
+    ok = [p for p in pts if p["certified"]]
+    assert [p["mach_forced"] for p in pts] == list(TRADE_MACHS)
+    assert len(ok) >= 8 and all(8.0 <= p["mach_forced"] <= 25.0 for p in ok)
+    assert free["certified"]
+    W = [p["W_orbit_ratio"] for p in ok]
+    assert W == sorted(W) and W[-1] < free["W_orbit_ratio"]
+    assert code == (0 if len(ok) == len(pts) else 1)
+    assert (len(ok) == len(pts)) == ("switch-trade solves were not certified" not in err)
+    assert (out / "fig15_switch_trade.png").stat().st_size > 10_000
+    assert "To orbit: the switch trade" in (out / "report.md").read_text()

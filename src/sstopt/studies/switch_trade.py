@@ -57,15 +57,13 @@ def _row(case: Case, sol, mach: float | None) -> dict[str, Any]:
     return row
 
 
-def _warm_or_cold(case: Case, start):
-    """Solve ``case`` warm-started from ``start`` (a certified neighbour), then cold when
-    that does not end optimal."""
+def _solve(case: Case, start):
+    """Solve ``case`` warm-started from ``start`` (a certified neighbour, or None): the
+    multi-phase solver follows a warm start that does not end optimal by its cold starts
+    itself (:class:`~sstopt.solvers.multiphase.direct.MultiPhaseDirect`)."""
     import sstopt  # noqa: PLC0415
 
-    sol = sstopt.solve(case, method="direct", guess=start) if start is not None else None
-    if sol is None or sol.status != "optimal":
-        sol = sstopt.solve(case, method="direct")
-    return sol
+    return sstopt.solve(case, method="direct", guess=start)
 
 
 def free_point() -> tuple[dict[str, Any], Any]:
@@ -81,7 +79,7 @@ def free_point() -> tuple[dict[str, Any], Any]:
     active heat-load limit).
     """
     base = load_case(TRADE_PRESET)
-    sol = _warm_or_cold(base, None)
+    sol = _solve(base, None)
     row = _row(base, sol, None)
     W0 = base.vehicle.W0_lb
     values = dict(zip(sol.problem.parameter_names, sol.problem.parameter_values, strict=True))
@@ -110,7 +108,7 @@ def forced_point(mach: float, start) -> tuple[dict[str, Any], Any]:
     certified neighbour's solution, or None: a cold start): ``(its row, the solution that
     starts the next point)`` (this one when certified, else ``start``)."""
     case = forced_switch_case(load_case(TRADE_PRESET), mach)
-    sol = _warm_or_cold(case, start)
+    sol = _solve(case, start)
     return _row(case, sol, mach), (sol if sol.status == "optimal" else start)
 
 
