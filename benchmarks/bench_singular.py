@@ -32,10 +32,9 @@ pr = CATALOGUE[sys.argv[1]]()
 t0 = time.perf_counter()
 s = DirectCollocation().solve(pr)
 wall = time.perf_counter() - t0
-meshes = s.info.get("nlp_meshes") or []
 ref = pr.meta["reference_objective"]
 print(json.dumps({"wall_s": wall, "status": str(s.status.value),
-                  "intervals": meshes[-1].intervals if meshes else None,
+                  "intervals": s.info.get("mesh_intervals"),
                   "error": abs(s.objective - ref) / max(abs(ref), 1e-300),
                   "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3}))
 """

@@ -67,3 +67,31 @@ def test_goddard_rocket_statement():
     # the model at the start: full thrust accelerates against gravity, no drag at rest
     f = pr.numeric_dynamics((1.0, 0.0, 1.0), (3.5,))
     np.testing.assert_allclose(f, (0.0, 2.5, -7.0), rtol=1e-15)
+
+
+def test_goddard_rocket_certified_on_tens_of_intervals():
+    """The singular arc smoothed (sstopt.solvers.singular_mesh): optimal on a mesh of tens
+    of intervals (2,201 before), at the COPS 3.0 optimum; the certificate finds the arc,
+    its switching function zero and the Legendre-Clebsch condition holding on it."""
+    s = DirectCollocation().solve(goddard_rocket_problem())
+    assert s.status is Status.OPTIMAL, s.message
+    assert s.info["mesh_intervals"] <= 100
+    assert -s.objective == pytest.approx(GODDARD_ROCKET_OPTIMUM, abs=1e-6)
+    sm = s.checks["singular_smoothing"]
+    assert sm["penalty"] < 1e-8                           # what it may cost the objective
+    (i, ta, tb), = sm["arcs"]
+    mp = s.checks["minimum_principle"]
+    arc = mp["singular_arc"]
+    (j, t0, t1), = arc["arcs"]
+    # full thrust to about t = 0.022, the singular arc to about 0.074, then the coast
+    assert i == j == 0 and 0.018 < ta < 0.026 and 0.07 < tb < 0.08
+    assert abs(t0 - ta) < 2e-3 and abs(t1 - tb) < 2e-3
+    assert arc["switching"] < 1e-3 and arc["legendre_clebsch"] > 0.0
+    assert mp["worst"] < 1e-3
+    u = s.u[0]
+    assert np.all(u[s.t < 0.8 * ta] > 3.5 * (1 - 1e-4)) and np.all(u[s.t > 1.2 * tb] < 3.5e-4)
+    # inside the arc (a tenth of it off each junction) the thrust is smooth, no chatter:
+    # it moves by less than 2 % of its range from one point to the next
+    on = (s.t > ta + 0.1 * (tb - ta)) & (s.t < tb - 0.1 * (tb - ta))
+    assert np.max(np.abs(np.diff(u[on]))) < 0.02 * 3.5
+    assert s.checks["resim_max_scaled_error"] < 1e-5

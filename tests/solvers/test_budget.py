@@ -9,7 +9,7 @@ import time
 import pytest
 
 from sstopt.problem.library import goddard_rocket
-from sstopt.solvers import DirectCollocation, DirectOptions
+from sstopt.solvers import DirectCollocation, DirectOptions, RefinementOptions
 from sstopt.solvers import budget as bud
 from sstopt.status import Status
 
@@ -31,12 +31,18 @@ def test_memory_estimate_grows_with_the_square_of_the_points():
     assert b.exhausted
 
 
+#: A refinement that cannot end: tolerances below what double precision reaches.
+ENDLESS = RefinementOptions(tol=1e-15, objective_tol=1e-15, max_refinements=1000)
+
+
 def test_an_out_of_time_solve_ends_not_converged_with_its_best_answer(caplog):
-    """The Goddard rocket's singular arc keeps refining: a 4 s budget ends it, with the
-    refinement's last answer, the reason first, and a progress line per level."""
+    """The Goddard rocket against unreachable tolerances keeps refining: a 4 s budget ends
+    it, with the refinement's last answer, the reason first, and a progress line per
+    level."""
     t0 = time.perf_counter()
     with caplog.at_level(logging.INFO, logger="sstopt.solvers.progress"):
-        s = DirectCollocation(DirectOptions(time_limit_s=4.0)).solve(goddard_rocket())
+        s = DirectCollocation(DirectOptions(time_limit_s=4.0, refinement=ENDLESS)).solve(
+            goddard_rocket())
     wall = time.perf_counter() - t0
     assert s.status is Status.NOT_CONVERGED
     assert s.message.startswith("Stopped by the budget: the time budget of 4 s")
@@ -49,7 +55,8 @@ def test_an_out_of_time_solve_ends_not_converged_with_its_best_answer(caplog):
 
 
 def test_no_mesh_beyond_the_memory_estimate_is_built():
-    o = DirectOptions(memory_limit_mb=bud.nlp_memory_mb(200), time_limit_s=120.0)
+    o = DirectOptions(memory_limit_mb=bud.nlp_memory_mb(200), time_limit_s=120.0,
+                      refinement=ENDLESS)
     s = DirectCollocation(o).solve(goddard_rocket())
     assert s.status is Status.NOT_CONVERGED
     assert "memory_limit_mb" in s.message

@@ -184,6 +184,23 @@ def switching_function(pr: OptimalControlProblem, nodes: NodeData) -> np.ndarray
     return sigma
 
 
+def hamiltonian_scale(pr: OptimalControlProblem, nodes: NodeData) -> float:
+    """``S = max_t sum_i |lambda_i f_i|`` (plus ``|L|``): the certificate's normalisation."""
+    terms = _at_nodes(pr, nodes, "H")[2]
+    S = float(np.max(terms)) if nodes.t.size else 0.0
+    return S if S > 0.0 else 1.0
+
+
+def linear_controls(pr: OptimalControlProblem) -> tuple[int, ...]:
+    """The controls that enter ``H`` linearly (``d2H/du2 = 0``: they may be singular)."""
+    store = _functions(pr)
+    if "linear" not in store:
+        x, u, p, lam, f, L, H = hamiltonian(pr)
+        store["linear"] = tuple(i for i in range(pr.n_u)
+                                if not ca.depends_on(ca.gradient(H, u[i]), u[i]))
+    return store["linear"]
+
+
 def certify(pr: OptimalControlProblem, nodes: NodeData,
             options: CertificateOptions | None = None) -> dict[str, Any]:
     """Check the minimum principle at every collocation point.
@@ -201,10 +218,9 @@ def certify(pr: OptimalControlProblem, nodes: NodeData,
     """
     o = options or CertificateOptions()
     n = nodes.t.size
-    Hv, Hu, terms = _at_nodes(pr, nodes, "H")
+    Hv, Hu, _terms = _at_nodes(pr, nodes, "H")
     Hv = Hv.ravel()
-    S = float(np.max(terms)) if n else 0.0
-    S = S if S > 0.0 else 1.0
+    S = hamiltonian_scale(pr, nodes)
     lo = np.asarray(pr.u_lower, float)[:, None]
     hi = np.asarray(pr.u_upper, float)[:, None]
     span = np.where(np.isfinite(hi - lo), hi - lo, np.asarray(pr.u_scale, float)[:, None])
@@ -462,5 +478,5 @@ def _worst(v: np.ndarray) -> tuple[float, int]:
     return float(v[i]), i
 
 
-__all__ = ["NodeData", "certify", "grid_hamiltonian", "node_data",
-           "switching_function"]
+__all__ = ["NodeData", "certify", "grid_hamiltonian", "hamiltonian_scale", "linear_controls",
+           "node_data", "switching_function"]

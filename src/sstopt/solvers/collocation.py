@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 
 from ..problem.ocp import InitialGuess, OptimalControlProblem
-from . import compiled
+from . import compiled, singular_mesh
 from .layout import PhaseLayout, phase_block
 from .radau import RadauMesh, radau_matrices
 
@@ -75,6 +75,9 @@ class NLPResult:
     lam_g: np.ndarray
     lam_p: np.ndarray
     solve_s: float
+    #: The singular-arc smoothing penalty at ``w`` (:mod:`.singular_mesh`), included in
+    #: the NLP's objective but not in :attr:`objective`.
+    penalty: float = 0.0
 
 
 @dataclass
@@ -211,16 +214,20 @@ class Transcription:
             # CasADi caught a SIGINT/SIGTERM (KeyboardInterruptException) and stopped
             # IPOPT: an interrupt, not a solver outcome (sstopt.interrupt)
             raise KeyboardInterrupt("IPOPT was interrupted")
+        w = np.asarray(out["x"]).ravel()
+        pen = (singular_mesh.penalty(w, self.stats["singular_terms"], self.mesh.singular_weight)
+               if self.mesh.singular else 0.0)
         return NLPResult(
             success=st["return_status"] in IPOPT_SUCCESS,
             return_status=st["return_status"],
             iterations=int(st.get("iter_count", 0)),
-            objective=float(out["f"]),
-            w=np.asarray(out["x"]).ravel(),
+            objective=float(out["f"]) - pen,
+            w=w,
             lam_w=np.asarray(out["lam_x"]).ravel(),
             lam_g=np.asarray(out["lam_g"]).ravel(),
             lam_p=np.asarray(out["lam_p"]).ravel(),
             solve_s=elapsed,
+            penalty=pen,
         )
 
     @property
@@ -391,6 +398,12 @@ def _build(pr: OptimalControlProblem, mesh: RadauMesh, *, tol: float, max_iter: 
     g_list = list(blk.rows)
     mayer = pr.objective(blk.xf, blk.tf)
     J = mayer if blk.lagrange is None else mayer + blk.lagrange
+    terms = None
+    if mesh.singular:
+        # the smoothing of the singular arcs (its value is taken off the reported objective)
+        span = np.asarray(pr.u_upper, float) - np.asarray(pr.u_lower, float)
+        terms = singular_mesh.penalty_terms(mesh, lay.idx_u, pr.u_scale, span)
+        J = J + singular_mesh.penalty(w, terms, mesh.singular_weight)
     g_boundary = np.zeros(0, int)
     lam_b = sym.sym("lam_b", pr.n_boundary)
     b_term = 0.0
@@ -412,7 +425,7 @@ def _build(pr: OptimalControlProblem, mesh: RadauMesh, *, tol: float, max_iter: 
     return Transcription(
         problem=pr, mesh=mesh, layout=lay, n_w=lay.n_w, n_g=int(g.shape[0]), build_s=0.0,
         stats={"terminal_gradient": terminal, "compile": compile_info, "ipopt_options": opts,
-               "oracle": oracle},
+               "oracle": oracle, "singular_terms": terms},
         g_boundary=g_boundary,
     )
 

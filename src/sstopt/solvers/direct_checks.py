@@ -131,7 +131,28 @@ def verify(o: DirectOptions, method: str, problem: OptimalControlProblem, levels
                       minimum_principle=a.certificate,
                       tf_at_safeguard=bool(problem.tf_upper_is_safeguard and sol.tf
                                            >= problem.tf_upper * (1.0 - 1e-6)))
-    return sol, standard_failures(sol.checks, o.tolerances) + path_failures(problem, sol.checks)
+    return sol, (standard_failures(sol.checks, o.tolerances) + path_failures(problem, sol.checks)
+                 + smoothing_failures(last, sol, ropt.objective_tol))
+
+
+def smoothing_failures(last: Level, sol: Solution, objective_tol: float) -> list[Failure]:
+    """``checks["singular_smoothing"]`` of a level with smoothed singular arcs, and a failure
+    when its penalty ``P`` (which bounds what the smoothing costs the objective, to first
+    order: :mod:`sstopt.solvers.singular_mesh`) exceeds ``objective_tol``."""
+    mesh = last.tr.mesh
+    if not mesh.singular:
+        return []
+    pen = float(last.res.penalty)
+    b = mesh.breakpoints * sol.tf
+    sol.checks["singular_smoothing"] = {
+        "arcs": [[i, float(b[ka]), float(b[kb])] for i, ka, kb in mesh.singular],
+        "weight": float(mesh.singular_weight), "penalty": pen}
+    if pen <= objective_tol:
+        return []
+    return [Failure("singular_smoothing",
+                    f"the smoothing of the singular arcs adds {pen:.1e} to the objective, "
+                    f"above refinement.objective_tol ({objective_tol:.0e})",
+                    "raise refinement.max_refinements (each level lowers its weight)")]
 
 
 def failed(method: str, problem: OptimalControlProblem, lv: Level) -> Solution:

@@ -192,7 +192,7 @@ class Levels:
         stop, verified, retries = "", None, ropt.resim_retries
         for _ in range(ropt.max_refinements + 1):
             lv = levels[-1]
-            a = assess(lv.tr, lv.res, ropt, cert)
+            a = assess(lv.tr, lv.res, ropt, cert, smooth_singular=True)
             lv.assessment = a
             change = abs(levels[-1].J - levels[-2].J) if len(levels) > 1 else math.inf
             progress.info("level %d: %d intervals, objective %.10g, estimated error %.1e, "
@@ -208,7 +208,7 @@ class Levels:
                 # against a tenfold tighter estimate.
                 retries -= 1
                 ropt = dataclasses.replace(ropt, tol=ropt.tol / 10.0)
-                a = lv.assessment = assess(lv.tr, lv.res, ropt, cert)
+                a = lv.assessment = assess(lv.tr, lv.res, ropt, cert, smooth_singular=True)
                 verified = None
             if a.next_mesh is None:
                 stop = (f"the next mesh would exceed the node guard ({ropt.max_nodes} points; "
@@ -240,7 +240,7 @@ class Levels:
             stop = f"{ropt.max_refinements} refinements were not enough"
         last = levels[-1]
         if last.assessment is None:
-            last.assessment = assess(last.tr, last.res, ropt, cert)
+            last.assessment = assess(last.tr, last.res, ropt, cert, smooth_singular=True)
             if stop.endswith("not enough") and last.assessment.converged(ropt.tol):
                 stop = ""       # the last refinement converged: only the change is left to check
         sol, failures = (verified if verified is not None and not stop

@@ -32,11 +32,22 @@ class RadauMesh:
         method for optimal control problems with discontinuous control
         profiles", AIAA JGCD, 2020).  The solved mesh is
         :meth:`~sstopt.solvers.collocation.Transcription.solved`.
+    singular : tuple of (int, int, int)
+        Singular arcs ``(control, first knot, last knot)``: between these two
+        breakpoints the control is on a singular arc, and the NLP adds the smoothing
+        penalty :func:`sstopt.solvers.singular_mesh.penalty_terms` of weight
+        ``singular_weight`` to the objective (the control is undetermined there by the
+        first-order conditions; the penalty picks its smooth extremal instead of a
+        chattering one).
+    singular_weight : float
+        Weight of that penalty, objective units.
     """
 
     fractions: tuple[float, ...]
     degree: int = 3
     free_knots: tuple[int, ...] = ()
+    singular: tuple[tuple[int, int, int], ...] = ()
+    singular_weight: float = 0.0
 
     @classmethod
     def uniform(cls, intervals: int, degree: int = 3) -> RadauMesh:
@@ -55,11 +66,14 @@ class RadauMesh:
 
     def __getstate__(self) -> dict:
         """Pickle the fields alone (not the arrays computed from them)."""
-        return {k: self.__dict__[k] for k in ("fractions", "degree", "free_knots")}
+        return {k: self.__dict__[k] for k in ("fractions", "degree", "free_knots", "singular",
+                                               "singular_weight")}
 
     def refined(self) -> RadauMesh:
-        """Every interval split in two (knots fixed)."""
-        return RadauMesh(tuple(f / 2.0 for f in self.fractions for _ in range(2)), self.degree)
+        """Every interval split in two (knots fixed; singular arcs on the same knots)."""
+        return RadauMesh(tuple(f / 2.0 for f in self.fractions for _ in range(2)), self.degree,
+                         singular=tuple((i, 2 * a, 2 * b) for i, a, b in self.singular),
+                         singular_weight=self.singular_weight)
 
     def knot_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds (tau) of the free knots: 40 % of the way to their neighbours.
@@ -74,7 +88,8 @@ class RadauMesh:
         """The fixed mesh with the free knots moved to ``tau``."""
         b = self.breakpoints.copy()
         b[np.asarray(self.free_knots, int)] = tau
-        return RadauMesh(tuple(float(v) for v in np.diff(b)), self.degree)
+        return RadauMesh(tuple(float(v) for v in np.diff(b)), self.degree,
+                         singular=self.singular, singular_weight=self.singular_weight)
 
     @functools.cached_property
     def nodes(self) -> np.ndarray:

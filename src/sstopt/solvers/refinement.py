@@ -6,17 +6,27 @@ error of every interval (:func:`sstopt.solvers.mesh.interval_errors`), the
 switching times of the control (from the switching function, see
 :func:`sstopt.solvers.mesh.switch_times`), the minimum-principle certificate
 (:func:`sstopt.solvers.certificate.certify`) and the mesh to solve next
-(:func:`sstopt.solvers.mesh.refine_mesh`).  :func:`arc_control` turns the
+(:func:`sstopt.solvers.mesh.refine_mesh`), with the singular arcs of the control
+smoothed on it (:mod:`sstopt.solvers.singular_mesh`).  :func:`arc_control` turns the
 switches into the control that re-simulation flies (bounds held exactly).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
+from . import singular_mesh
 from .arcs import ArcControl, control_arcs
-from .certificate import CertificateOptions, NodeData, certify, node_data, switching_function
+from .certificate import (
+    CertificateOptions,
+    NodeData,
+    certify,
+    hamiltonian_scale,
+    linear_controls,
+    node_data,
+    switching_function,
+)
 from .collocation import NLPResult, Transcription
 from .mesh import MeshError, RefinementOptions, interval_errors, refine_mesh, switch_times
 from .radau import RadauMesh
@@ -41,6 +51,9 @@ class Assessment:
     certificate_options : CertificateOptions or None
         Thresholds of the certificate (:attr:`certificate`, computed on demand:
         only the last mesh's is needed).
+    singular : list of tuple
+        The singular arcs found (:func:`sstopt.solvers.singular_mesh.detect`), which the
+        next mesh smooths.
     """
 
     tr: Transcription
@@ -49,6 +62,7 @@ class Assessment:
     nodes: NodeData
     next_mesh: RadauMesh | None
     certificate_options: CertificateOptions | None = None
+    singular: list[tuple] = field(default_factory=list)
     _certificate: dict[str, Any] | None = None
 
     @property
@@ -69,10 +83,15 @@ class Assessment:
 
 
 def assess(tr: Transcription, res: NLPResult, refinement: RefinementOptions,
-           certificate: CertificateOptions | None = None) -> Assessment:
+           certificate: CertificateOptions | None = None, *,
+           smooth_singular: bool = False) -> Assessment:
     """Assess a solved level (see the module docstring).
 
-    ``tr`` may have free knots; the assessment is made on the mesh as solved.
+    ``tr`` may have free knots; the assessment is made on the mesh as solved.  With
+    ``smooth_singular`` (the one-phase direct solver, whose NLP has the penalty), the
+    singular arcs found (:func:`singular_arcs_of`) replace the switches inside them by
+    their junctions, and the next mesh smooths the control on them
+    (:mod:`sstopt.solvers.singular_mesh`).
     """
     tr = tr.solved(res.w)
     pr = tr.problem
@@ -80,10 +99,29 @@ def assess(tr: Transcription, res: NLPResult, refinement: RefinementOptions,
     err = interval_errors(tr, res.w)
     sigma = switching_function(pr, nodes)
     tf = nodes.tf
-    sw = switch_times(nodes.t, nodes.u, pr.u_lower, pr.u_upper, sigma,
-                      knots=tr.mesh.breakpoints * tf)
+    knots = tr.mesh.breakpoints * tf
+    sw = switch_times(nodes.t, nodes.u, pr.u_lower, pr.u_upper, sigma, knots=knots)
+    arcs = singular_arcs_of(pr, nodes, sigma, knots) if smooth_singular else []
+    if arcs:
+        # the arc's junctions are its switches; the chatter inside it is none
+        sw = [t for t in singular_mesh.without(sw, arcs) if 0.0 < t < tf]
     nxt = refine_mesh(tr.mesh, err.errors, refinement, [s / tf for s in sw])
-    return Assessment(tr, err, sw, nodes, nxt, certificate)
+    if nxt is not None and arcs:
+        nxt = singular_mesh.mark(nxt, [(i, a / tf, b / tf) for i, a, b, *_ in arcs],
+                                 singular_mesh.next_weight(tr.mesh, res.penalty,
+                                                           refinement.objective_tol))
+    return Assessment(tr, err, sw, nodes, nxt, certificate, arcs)
+
+
+def singular_arcs_of(pr, nodes: NodeData, sigma, knots) -> list[tuple]:
+    """The singular arcs of a level (:func:`sstopt.solvers.singular_mesh.detect`)."""
+    if not pr.n_u:
+        return []
+    lin = linear_controls(pr)
+    if not lin:
+        return []
+    return singular_mesh.detect(nodes.t, nodes.u, sigma, hamiltonian_scale(pr, nodes),
+                                pr.u_lower, pr.u_upper, lin, knots)
 
 
 def arc_control(base, a: Assessment) -> ArcControl:
