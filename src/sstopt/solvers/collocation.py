@@ -215,8 +215,9 @@ class Transcription:
             # IPOPT: an interrupt, not a solver outcome (sstopt.interrupt)
             raise KeyboardInterrupt("IPOPT was interrupted")
         w = np.asarray(out["x"]).ravel()
-        pen = (singular_mesh.penalty(w, self.stats["singular_terms"], self.mesh.singular_weight)
-               if self.mesh.singular else 0.0)
+        terms = self.stats.get("singular_terms")      # (a multi-phase NLP has none)
+        pen = (0.0 if terms is None
+               else singular_mesh.penalty(w, terms, self.mesh.singular_weight))
         return NLPResult(
             success=st["return_status"] in IPOPT_SUCCESS,
             return_status=st["return_status"],
