@@ -287,8 +287,9 @@ class Solution:
         Returns ``{}`` for a problem without path functions, else
         ``resim_path_max_violation`` (the largest excess over the bounds the path must keep,
         ``path_check_lower``/``path_check_upper`` or the path bounds, in units of
-        ``path_scale``; 0 when every bound holds) and ``resim_path_worst`` (name, time, value
-        and bounds of the worst point).
+        ``path_scale``; 0 when every bound holds), ``resim_path_worst`` (name, time, value
+        and bounds of the worst point) and ``resim_path_rows`` (per path function, its
+        largest excess and where).
         """
         pr = self.problem
         if pr.path is None or pr.n_path == 0:
@@ -313,10 +314,15 @@ class Solution:
         excess = np.maximum(np.maximum(lo - g, g - hi), 0.0) / scale
         excess = np.where(np.isnan(g), math.inf, excess)
         i, k = np.unravel_index(int(np.argmax(excess)), excess.shape)
+        rows = {}
+        for r in range(pr.n_path):
+            j = int(np.argmax(excess[r]))
+            rows[pr.path_names[r]] = {"excess": float(excess[r, j]), "t_s": float(t_all[j])}
         return {"resim_path_max_violation": float(excess[i, k]),
                 "resim_path_worst": {"name": pr.path_names[i], "t_s": float(t_all[k]),
                                      "value": float(g[i, k]), "lower": float(lo[i, 0]),
-                                     "upper": float(hi[i, 0])}}
+                                     "upper": float(hi[i, 0])},
+                "resim_path_rows": rows}
 
     # ------------------------------------------------------------------
     def integral(self, name: str) -> np.ndarray:

@@ -19,6 +19,7 @@ from sstopt.problem.library.singular import (
     mixed_constraint_growth_solution,
 )
 from sstopt.solvers import DirectCollocation, feasible_set
+from sstopt.solvers.direct_checks import PATH_RESIM_TOL
 from sstopt.status import Status
 
 
@@ -43,9 +44,10 @@ def test_mixed_constraint_certified_over_the_feasible_control_set():
     assert s.status is Status.OPTIMAL, s.message
     ref = mixed_constraint_growth_solution(2.0)
     assert s.objective == pytest.approx(ref["objective"], rel=1e-7)
-    # the limit holds at the collocation points; between them the control's polynomial
-    # across the junction at ln 2 (not a knot) lets x grow by a few 1e-6 more
-    assert s.x[0, -1] == pytest.approx(ref["xf"], rel=1e-5)
+    assert s.x[0, -1] == pytest.approx(ref["xf"], rel=1e-6)
+    # the flown path keeps the limit between the points too (path_check_upper): the mesh
+    # was split where the control's polynomial overshot it across the junction at ln 2
+    assert s.checks["resim_path_max_violation"] <= PATH_RESIM_TOL
     mp = s.checks["minimum_principle"]
     assert mp["feasible_set"] == feasible_set.BOX_AND_PATH
     assert mp["worst"] < 1e-5
@@ -56,6 +58,24 @@ def test_mixed_constraint_certified_over_the_feasible_control_set():
     np.testing.assert_allclose(lam[arc], -np.exp(t[arc]) / 2 - 2 * np.exp(-t[arc]), atol=2e-3)
     assert np.all(-lam[arc] > s.x[0, arc] + 0.1)
     np.testing.assert_allclose(s.u[0, arc], s.x[0, arc], atol=1e-6)
+
+
+def test_a_path_tolerance_per_limit_is_kept_and_no_more():
+    """A looser ``path_check_tol`` accepts the overshoot it allows, and no refinement is
+    spent on it; the default one (1e-7) needs the splits at the junction."""
+    import dataclasses
+
+    loose = dataclasses.replace(mixed_constraint(), path_check_tol=(1e-2,))
+    a = DirectCollocation().solve(loose)
+    b = DirectCollocation().solve(mixed_constraint())
+    assert a.status is Status.OPTIMAL and b.status is Status.OPTIMAL
+    assert PATH_RESIM_TOL < a.checks["resim_path_max_violation"] <= 1e-2
+    assert b.checks["resim_path_max_violation"] <= PATH_RESIM_TOL
+    assert a.info["mesh_intervals"] < b.info["mesh_intervals"]
+    with pytest.raises(ValueError, match="path_check_tol"):
+        dataclasses.replace(mixed_constraint(), path_check_tol=(0.0,))
+    with pytest.raises(ValueError, match="path_check_tol has 2 entries"):
+        dataclasses.replace(mixed_constraint(), path_check_tol=(1e-3, 1e-3))
 
 
 def test_goddard_rocket_statement():

@@ -193,6 +193,12 @@ class OptimalControlProblem:
         off a limit (so that the flown trajectory keeps it) gives the limit
         here; the direct solver then rejects a candidate whose re-simulated
         path exceeds it (without them the excess is only reported).
+    path_check_tol : sequence of float or None
+        Per path function, the excess over its ``path_check_*`` bound the flown path may
+        have, in units of its ``path_scale`` (None: 1e-7 each,
+        ``sstopt.solvers.direct_checks.PATH_RESIM_TOL``).  The direct solver refines the
+        mesh where the flown path exceeds it (between the collocation points, where the
+        NLP does not see the limit) until it holds.
     recipe : tuple or None
         ``(builder, args)`` with ``builder(*args)`` rebuilding this problem
         from plain data (both picklable); it lets solutions be pickled
@@ -271,6 +277,7 @@ class OptimalControlProblem:
     summary: Callable[[Any], dict] | None = None
     path_check_lower: Sequence[float] | None = None
     path_check_upper: Sequence[float] | None = None
+    path_check_tol: Sequence[float] | None = None
     recipe: tuple[Callable[..., Any], tuple] | None = None
     check_reachable: Callable[[], None] | None = None
     basin_states: tuple[str, ...] = ()
@@ -510,6 +517,12 @@ def _normalise_functions(pr: OptimalControlProblem, kind: str, put) -> None:
         if not lower[i] <= upper[i]:
             raise ValueError(f"{pr.name}: {kind} {names[i]!r} has lower bound {lower[i]} above "
                              f"its upper bound {upper[i]}")
+    if kind == "path" and pr.path_check_tol is not None:
+        tol = tuple(map(float, pr.path_check_tol))
+        _length(pr, "path_check_tol", tol, n)
+        if not all(v > 0.0 for v in tol):
+            raise ValueError(f"{pr.name}: path_check_tol must be positive, got {tol}")
+        put("path_check_tol", tol)
 
 
 def _length(pr: OptimalControlProblem, name: str, value, n: int) -> None:

@@ -245,15 +245,35 @@ def multipliers(tr: Transcription, res: NLPResult) -> dict[str, float]:
 
 
 def path_failures(problem: OptimalControlProblem, checks) -> list[Failure]:
-    """A failure when the re-simulated path leaves the bounds the problem says it keeps."""
+    """A failure when the re-simulated path leaves the bounds the problem says it keeps.
+
+    Each path function's largest excess (``checks["resim_path_rows"]``) is compared with
+    its ``path_check_tol`` (default :data:`PATH_RESIM_TOL`); the failure names the worst,
+    relative to its tolerance, and ``checks["resim_path_failed"]`` its name and time.
+    """
     holds = problem.path_check_lower is not None or problem.path_check_upper is not None
-    if not holds or not checks.get("resim_path_max_violation", 0.0) > PATH_RESIM_TOL:
+    if not holds:
         return []
-    w = checks["resim_path_worst"]
+    tol = problem.path_check_tol or (PATH_RESIM_TOL,) * problem.n_path
+    rows = checks.get("resim_path_rows")
+    w = checks.get("resim_path_worst", {})
+    if rows is None:        # the re-simulation failed: its worst figure only
+        if not checks.get("resim_path_max_violation", 0.0) > min(tol, default=PATH_RESIM_TOL):
+            return []
+        what = (f"{w.get('name')} = {w.get('value', math.nan):.6g} at t = "
+                f"{w.get('t_s', math.nan):.4g} s (allowed {w.get('lower', math.nan):.6g} to "
+                f"{w.get('upper', math.nan):.6g})")
+    else:
+        over = [(r["excess"] / t, name, r, t)
+                for (name, r), t in zip(rows.items(), tol, strict=True) if r["excess"] > t]
+        if not over:
+            return []
+        _ratio, name, r, t = max(over, key=lambda o: o[0])
+        checks["resim_path_failed"] = {"name": name, "t_s": r["t_s"]}
+        what = (f"{name} exceeds its bound by {r['excess']:.2e} of its scale at t = "
+                f"{r['t_s']:.4g} s (tolerance {t:.0e})")
     return [Failure("resim_path_max_violation",
-                    f"the re-simulated trajectory leaves a path bound: {w.get('name')} = "
-                    f"{w.get('value', math.nan):.6g} at t = {w.get('t_s', math.nan):.4g} s "
-                    f"(allowed {w.get('lower', math.nan):.6g} to {w.get('upper', math.nan):.6g})",
+                    f"the re-simulated trajectory leaves a path bound: {what}",
                     "refine the mesh (a tighter DirectOptions.refinement tol) or widen the "
                     "bound")]
 

@@ -20,6 +20,7 @@ import numpy as np
 from ..problem.ocp import OptimalControlProblem
 from ..solution import Solution
 from ..status import Status
+from . import singular_mesh
 from .budget import WALL_TIME_STATUS, Budget, BudgetExhausted
 from .collocation import NLPResult, transcribe
 from .direct_checks import IPOPT_INFEASIBLE, Level, failed, guess_from, verify
@@ -190,6 +191,7 @@ class Levels:
         o = self.options
         cert, ropt = o.certificate, o.refinement
         stop, verified, retries = "", None, ropt.resim_retries
+        path_splits = PATH_SPLITS
         for _ in range(ropt.max_refinements + 1):
             lv = levels[-1]
             a = assess(lv.tr, lv.res, ropt, cert, smooth_singular=True)
@@ -198,24 +200,35 @@ class Levels:
             progress.info("level %d: %d intervals, objective %.10g, estimated error %.1e, "
                           "%.1f s", len(levels), lv.tr.mesh.intervals, lv.J, a.error.worst,
                           self.budget.elapsed())
+            split = None
             if (len(levels) >= 2 and lv.tr.mesh.intervals >= ropt.min_intervals
                     and a.converged(ropt.tol) and change < ropt.objective_tol):
                 verified = verify(o, self.method, problem, levels)
-                if not any(f.check.startswith("resim") for f in verified[1]) or not retries:
+                resim = [f for f in verified[1] if f.check.startswith("resim")]
+                on_path = bool(resim) and all(f.check == "resim_path_max_violation"
+                                              for f in resim)
+                if not resim or not (path_splits if on_path else retries):
                     break
-                # The error estimate is met but the re-simulation disagrees: local errors
-                # added up over a long flight, or a coarse mesh misplaced a switch.  Go on
-                # against a tenfold tighter estimate.
-                retries -= 1
-                ropt = dataclasses.replace(ropt, tol=ropt.tol / 10.0)
-                a = lv.assessment = assess(lv.tr, lv.res, ropt, cert, smooth_singular=True)
+                if on_path:
+                    # The flown path leaves a limit between the collocation points, where
+                    # the NLP does not see it: split the mesh there.
+                    path_splits -= 1
+                    split = split_at(a, verified[0].checks["resim_path_failed"])
+                else:
+                    # The error estimate is met but the re-simulation disagrees: local
+                    # errors added up over a long flight, or a coarse mesh misplaced a
+                    # switch.  Go on against a tenfold tighter estimate.
+                    retries -= 1
+                    ropt = dataclasses.replace(ropt, tol=ropt.tol / 10.0)
+                    a = lv.assessment = assess(lv.tr, lv.res, ropt, cert, smooth_singular=True)
                 verified = None
             if a.next_mesh is None:
                 stop = (f"the next mesh would exceed the node guard ({ropt.max_nodes} points; "
                         f"raise DirectOptions.refinement max_nodes)")
                 break
-            mesh = a.next_mesh
-            if mesh.intervals == a.tr.mesh.intervals and not mesh.free_knots:
+            mesh = split or a.next_mesh
+            if mesh.intervals == a.tr.mesh.intervals and (
+                    not mesh.free_knots or mesh.intervals < ropt.min_intervals):
                 # accurate already, but too coarse or unconfirmed: a second, finer mesh
                 mesh = a.tr.mesh.refined()
             g = functools.partial(guess_from, a.tr, lv.res)    # needed without a point only
@@ -287,6 +300,39 @@ class Levels:
         return sol
 
 
+#: Most splits of the mesh where the flown path leaves a limit (:func:`split_at`): each
+#: divides the overshoot by about twice the degree.
+PATH_SPLITS = 8
+
+
+def split_at(a, failed: dict) -> RadauMesh:
+    """The mesh of the assessment ``a`` with the interval where the flown path leaves a
+    limit most (``failed``: the path function's name and the time of its worst excess)
+    split into twice the degree's parts.
+
+    A path limit of the control binding on an arc has a junction where the control
+    leaves it with a kink; the NLP sees the limit at the collocation points only, and
+    the control's polynomial across the kink overshoots it between them by an amount
+    proportional to the interval's length: each split divides it by about twice the
+    degree.  The other intervals, and the smoothing of singular arcs, stay.
+    """
+    mesh = a.tr.mesh
+    tf = a.nodes.tf
+    b = mesh.breakpoints
+    # the flown control on [t_k, t_k+1) is interval k's: a knot belongs to the right
+    k = int(np.clip(np.searchsorted(b, float(failed["t_s"]) / tf, side="right") - 1, 0,
+                    mesh.intervals - 1))
+    parts = 2 * mesh.degree
+    new = np.concatenate([b[:k + 1], np.linspace(b[k], b[k + 1], parts + 1)[1:-1], b[k + 1:]])
+    new[-1] = 1.0
+    out = RadauMesh(tuple(float(v) for v in np.diff(new)), mesh.degree)
+    if a.singular:
+        nxt = a.next_mesh
+        out = singular_mesh.mark(out, [(i, x / tf, y / tf) for i, x, y, *_ in a.singular],
+                                 nxt.singular_weight if nxt is not None else 0.0)
+    return out
+
+
 def entry(label: str, mesh: RadauMesh, res: NLPResult, build: float, pr, start: str,
            tol: float) -> dict:
     """The log entry of one NLP solve."""
@@ -321,4 +367,5 @@ def first_cap(problem: OptimalControlProblem, cap: float) -> float | None:
     return min(problem.tf_upper, max(cap, problem.tf_lower))
 
 
-__all__ = ["WARM_CAP_LIFTS", "Levels", "beyond", "first_cap", "screen_tol"]
+__all__ = ["PATH_SPLITS", "WARM_CAP_LIFTS", "Levels", "beyond", "first_cap", "screen_tol",
+           "split_at"]

@@ -129,7 +129,7 @@ def mixed_constraint_growth(k: float = 2.0) -> OptimalControlProblem:
         x0=(1.0,),
         u_lower=(0.0,), u_upper=(2.0 * k,),
         path=lambda x, u, p: u[0] - x[0], path_lower=(-math.inf,), path_upper=(0.0,),
-        path_names=("u_below_x",), path_scale=(1.0,),
+        path_names=("u_below_x",), path_scale=(1.0,), path_check_upper=(0.0,),
         x_scale=(k,), u_scale=(k,),
         tf_lower=1.0, tf_upper=1.0, tf_guess=1.0,
         numeric_dynamics=lambda x, u: (u[0],),
