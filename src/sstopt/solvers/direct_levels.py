@@ -207,11 +207,11 @@ class Levels:
                 resim = [f for f in verified[1] if f.check.startswith("resim")]
                 on_path = bool(resim) and all(f.check == "resim_path_max_violation"
                                               for f in resim)
-                if not resim or not (path_splits if on_path else retries):
+                if not resim or not (retries or (on_path and path_splits)):
                     break
-                if on_path:
-                    # The flown path leaves a limit between the collocation points, where
-                    # the NLP does not see it: split the mesh there.
+                if on_path and not retries:
+                    # The flown path still leaves a limit between the collocation points,
+                    # where the NLP does not see it: split the mesh there.
                     path_splits -= 1
                     split = split_at(a, verified[0].checks["resim_path_failed"])
                 else:
