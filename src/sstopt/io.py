@@ -9,9 +9,11 @@ partial write, and an interrupted run leaves no truncated output behind.
 from __future__ import annotations
 
 import contextlib
+import io
 import math
 import os
 import shutil
+import sys
 import tempfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -19,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "json_safe", "not_a_file_reason",
+__all__ = ["atomic_write_bytes", "atomic_write_text", "captured_stderr", "json_safe",
+           "not_a_file_reason",
            "output_path_problem", "read_input_text", "staged_directory"]
 
 
@@ -190,3 +193,37 @@ def staged_directory(path: str | os.PathLike[str]) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
+
+
+@contextlib.contextmanager
+def captured_stderr(sink: list[str]) -> Iterator[None]:
+    """Capture what native code writes on file descriptor 2 meanwhile into ``sink``.
+
+    The numerical libraries (CVODES, through CasADi) print their diagnostics themselves,
+    on the descriptor or through CasADi's binding on ``sys.stderr``: a user would see
+    lines such as "Internal t = ... t + h = t on the next step" interleaved with the
+    command's own output.  The descriptor is pointed at a temporary file and
+    ``sys.stderr`` at a buffer for the duration, and what was written is appended to
+    ``sink`` (one string, when anything was), for the caller to report in its own words.
+    Restored on every exit (an interrupt included).
+    """
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):      # no descriptor 2: nothing to capture
+        yield
+        return
+    python = io.StringIO()    # CasADi's Python binding writes its messages to sys.stderr
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            with contextlib.redirect_stderr(python):
+                yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            text = python.getvalue() + tmp.read().decode("utf-8", errors="replace")
+            if text.strip():
+                sink.append(text)

@@ -104,3 +104,22 @@ def test_ascent_with_a_bound_arc_matches_solve_ivp():
     # measured 1.3e-7 (the minimum-heat-load ascent: 3.2e-4 with CVODES at the requested
     # tolerances themselves, 4.5e-7 tightened)
     assert np.max(np.abs(fast.y - ref.y) / scale) < 2e-6
+
+
+def test_a_failing_integration_says_why_in_one_line_and_prints_nothing(capfd):
+    """x' = x^2 from 1 blows up at t = 1: CVODES stops there; its diagnostics (written by
+    the C library on file descriptor 2) are captured, never shown, and the message names
+    the time."""
+    import dataclasses
+
+    from sstopt.models.backend import stack
+
+    pr = dataclasses.replace(lq_free_start(), structure_key=None,
+                             dynamics=lambda x, u, p: stack(x[0] ** 2 + 0.0 * u[0]))
+    c = PiecewisePolynomialControl((0.0, 1.0), (((1.0,), (2.0,)),))
+    r = integrate_piecewise(pr, c, [1.0], 2.0, [0.5, 1.0, 1.5, 2.0], 1e-9, 1e-9, [1.0])
+    assert r is not None and not r.success
+    assert r.message.startswith("CVODES failed: At t = 1") and "\n" not in r.message
+    assert r.notes and "t = 1" in r.notes[0]
+    out, err = capfd.readouterr()
+    assert err == "" and out == ""

@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from .. import interrupt
+from ..io import captured_stderr
 from .functions import shared_functions
 from .ocp import OptimalControlProblem
 
@@ -55,6 +56,33 @@ class IntegrationResult:
     t: np.ndarray
     y: np.ndarray
     nfev: int = 0
+    #: What CVODES printed meanwhile (captured, :func:`run_quietly`), for diagnosis.
+    notes: tuple[str, ...] = ()
+
+
+def run_quietly(call):
+    """``call()`` with what CVODES prints on stderr captured: ``(value or None, message,
+    notes)``.
+
+    CVODES writes its diagnostics ("t + h = t on the next step", "repeated recoverable
+    right-hand side function errors", CasADi's dump of the failing call's inputs)
+    straight to file descriptor 2, past Python: they are captured
+    (:func:`sstopt.io.captured_stderr`) and never reach the user.  A failure
+    (``RuntimeError``) gives ``None`` and a one-line message: CVODES's last line naming
+    a time (e.g. "At t = 0.14 repeated recoverable right-hand side function errors."),
+    else the exception's first line.
+    """
+    sink: list[str] = []
+    try:
+        with captured_stderr(sink):
+            value = call()
+    except RuntimeError as exc:
+        interrupt.check()      # CasADi turned an interrupt into this error
+        lines = [ln.strip() for text in sink for ln in text.splitlines()
+                 if "t =" in ln and not ln.lstrip().startswith("Input")]
+        why = lines[-1] if lines else str(exc).splitlines()[0]
+        return None, f"CVODES failed: {why}", tuple(sink)
+    return value, "", tuple(sink)
 
 
 def _relative_grid(edges: np.ndarray, t_eval: np.ndarray) -> np.ndarray | None:
@@ -256,12 +284,11 @@ def integrate_piecewise(pr: OptimalControlProblem, control, x0, tf: float, t_eva
     P = np.column_stack([np.concatenate([[edges[k + 1] - edges[k]], C[k].ravel(order="F"),
                                          lo, hi, scale, pv]) for k in range(K)])
     step = _interval_function(pr, n_coef, tuple(float(g) for g in grid), rtol, atol, bounded)
-    try:
-        _xend, xg = _accumulated(step, K)(np.asarray(x0, float) / scale, P)
-    except RuntimeError as exc:
-        interrupt.check()      # CasADi turned an interrupt into this error
-        return IntegrationResult(False, f"CVODES failed: {str(exc).splitlines()[0]}",
-                                 np.zeros(0), np.zeros((pr.n_x, 0)))
+    out, why, notes = run_quietly(lambda: _accumulated(step, K)(np.asarray(x0, float) / scale,
+                                                                 P))
+    if out is None:
+        return IntegrationResult(False, why, np.zeros(0), np.zeros((pr.n_x, 0)), notes=notes)
+    _xend, xg = out
     # column k of xg is vec(x at the grid) of interval k: grid point major, state minor
     Y = np.asarray(xg).T.reshape(K, grid.size, pr.n_x)
     y = Y.reshape(K * grid.size, pr.n_x).T * scale[:, None]
@@ -269,4 +296,5 @@ def integrate_piecewise(pr: OptimalControlProblem, control, x0, tf: float, t_eva
         y = y[:, keep]
     if t_eval.size > t_in.size:                          # t = 0 requested: the initial state
         y = np.hstack([np.asarray(x0, float)[:, None], y])
-    return IntegrationResult(True, "CVODES reached the end of every interval.", t_eval, y)
+    return IntegrationResult(True, "CVODES reached the end of every interval.", t_eval, y,
+                             notes=notes)

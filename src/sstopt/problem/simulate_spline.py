@@ -21,10 +21,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .. import interrupt
 from .functions import dynamics_function
 from .ocp import OptimalControlProblem
-from .simulate import TIGHTER, IntegrationResult
+from .simulate import TIGHTER, IntegrationResult, run_quietly
 
 __all__ = ["TIGHTER", "integrate_spline"]
 
@@ -91,13 +90,11 @@ def integrate_spline(pr: OptimalControlProblem, control, x0, tf: float, t_eval,
     F = ca.integrator("spline_resim", "cvodes", {"x": x, "t": t, "p": prm, "ode": ode},
                       0.0, list(t_out), opts)
     pval = np.concatenate([edges, C.ravel(), pv, scale])
-    try:
-        xg = np.asarray(F(x0=np.asarray(x0, float) / scale, p=pval)["xf"])
-    except RuntimeError as exc:
-        interrupt.check()      # CasADi turned an interrupt into this error
-        return IntegrationResult(False, f"CVODES failed: {str(exc).splitlines()[0]}",
-                                 np.zeros(0), np.zeros((nx, 0)))
+    out, why, notes = run_quietly(lambda: F(x0=np.asarray(x0, float) / scale, p=pval)["xf"])
+    if out is None:
+        return IntegrationResult(False, why, np.zeros(0), np.zeros((nx, 0)), notes=notes)
+    xg = np.asarray(out)
     y = xg.reshape(nx, -1) * scale[:, None]
     if t_eval.size > t_out.size:                         # t = 0 requested: the initial state
         y = np.hstack([np.asarray(x0, float)[:, None], y])
-    return IntegrationResult(True, "CVODES reached tf in one pass.", t_eval, y)
+    return IntegrationResult(True, "CVODES reached tf in one pass.", t_eval, y, notes=notes)
