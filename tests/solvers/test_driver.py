@@ -157,3 +157,30 @@ def test_an_object_that_builds_its_problem_may_set_the_default_options():
             return brachistochrone()
 
     assert solve(Bare(), "direct").info["degree"] == DirectOptions().degree
+
+
+def test_the_polish_gets_what_the_direct_solve_left_of_the_time_budget():
+    """The auto method's polish runs within the one time_limit_s: none when the direct
+    solve used it, and a shooting out of time stops at once, not converged, saying so."""
+    import time
+
+    from sstopt.solvers.driver import POLISH_MIN_S, AutoSolver
+    from sstopt.solvers.indirect import IndirectOptions
+    from sstopt.solvers.indirect.newton import damped_newton
+
+    pr = brachistochrone()
+    direct = solve(pr, "direct")
+    assert direct.success
+    auto = AutoSolver(AutoOptions(direct=DirectOptions(time_limit_s=10.0)))
+    used = dataclasses.replace(direct, timings={**direct.timings,
+                                                "total": 10.0 - 0.5 * POLISH_MIN_S})
+    out = auto.polish(used)
+    assert out.success and out.method == "auto"          # the direct answer stands
+    assert "used the time budget" in out.info["polish"]["reason"]
+    # a Newton solve past its deadline starts no iteration
+    nr = damped_newton(lambda z: (z - 1.0, np.eye(1)), lambda z: z - 1.0, np.zeros(1),
+                       deadline=time.monotonic() - 1.0)
+    assert not nr.converged and "time budget" in nr.message
+    short = AutoSolver(AutoOptions(indirect=IndirectOptions(time_limit_s=1e-9))).polish(direct)
+    assert short.success and short.info["polish"]["used"] is False
+    assert "time budget" in short.info["polish"]["reason"]

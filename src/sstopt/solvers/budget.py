@@ -30,6 +30,46 @@ MIN_WALL_S = 0.5
 WALL_TIME_STATUS = "Maximum_WallTime_Exceeded"
 
 
+#: Levels the refinement must have solved before :func:`forecast` judges its progress.
+FORECAST_LEVELS = 3
+
+#: :func:`forecast` stops a refinement whose projected need is this many times what is left
+#: (a margin: hp refinement converges in steps, an error may drop tenfold in one level).
+FORECAST_MARGIN = 3.0
+
+
+def forecast(history: list[tuple[float, float]], tol: float, levels_left: int,
+             remaining_s: float) -> str | None:
+    """Why the refinement cannot end within its budget at its pace, or None.
+
+    ``history`` holds ``(elapsed s, estimated error)`` of each level solved so far.  From
+    the last :data:`FORECAST_LEVELS`, the error falls by a factor ``r`` per level
+    (geometric mean); reaching ``tol`` needs ``n = log(e / tol) / log(1 / r)`` more levels,
+    each at least as long as the last one.  When ``n`` exceeds :data:`FORECAST_MARGIN`
+    times the refinements left (``levels_left``), or its time the margin times the time
+    left (``remaining_s``), the refinement would end by one of those limits anyway,
+    minutes later: the sentence says so (the caller ends the solve ``not_converged``).
+    """
+    if len(history) < FORECAST_LEVELS:
+        return None
+    e0, e1 = history[-FORECAST_LEVELS][1], history[-1][1]
+    if not (e1 > tol and e0 > 0.0):
+        return None
+    r = (e1 / e0) ** (1.0 / (FORECAST_LEVELS - 1))
+    per_level = history[-1][0] - history[-2][0]
+    n = math.inf if r >= 1.0 else math.log(e1 / tol) / math.log(1.0 / r)
+    need_s = n * per_level
+    if n <= FORECAST_MARGIN * levels_left and need_s <= FORECAST_MARGIN * remaining_s:
+        return None
+    pace = ("does not fall" if r >= 1.0 else
+            f"falls by {1.0 / r:.2g}x per level: about {math.ceil(n)} more levels"
+            + (f" of {per_level:.0f} s or more" if per_level >= 1.0 else ""))
+    return (f"the mesh refinement cannot end within its budget at its pace: the estimated "
+            f"error {e1:.1e} (tolerance {tol:.0e}) {pace}, against "
+            f"{levels_left} refinements (refinement.max_refinements) and {remaining_s:.0f} s "
+            f"(time_limit_s) left")
+
+
 class BudgetExhausted(Exception):
     """The solve's time or memory budget ends the refinement (the message says which)."""
 
@@ -120,5 +160,5 @@ class Budget:
         return dataclasses.replace(options, time_limit_s=max(self.remaining(), 0.0))
 
 
-__all__ = ["MEMORY_BYTES_PER_POINT2", "Budget", "BudgetExhausted", "nlp_memory_mb",
-           "wall_bucket"]
+__all__ = ["FORECAST_LEVELS", "FORECAST_MARGIN", "MEMORY_BYTES_PER_POINT2", "Budget",
+           "BudgetExhausted", "forecast", "nlp_memory_mb", "wall_bucket"]

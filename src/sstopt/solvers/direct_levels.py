@@ -21,7 +21,7 @@ from ..problem.ocp import OptimalControlProblem
 from ..solution import Solution
 from ..status import Status
 from . import singular_mesh
-from .budget import WALL_TIME_STATUS, Budget, BudgetExhausted
+from .budget import WALL_TIME_STATUS, Budget, BudgetExhausted, forecast
 from .collocation import NLPResult, transcribe
 from .direct_checks import IPOPT_INFEASIBLE, Level, failed, guess_from, verify
 from .interpolate import INTERPOLATE_MAX_ERROR, interpolate
@@ -192,6 +192,8 @@ class Levels:
         cert, ropt = o.certificate, o.refinement
         stop, verified, retries = "", None, ropt.resim_retries
         path_splits = PATH_SPLITS
+        history: list[tuple[float, float]] = []     # (elapsed s, estimated error) per level
+        hopeless = False
         for _ in range(ropt.max_refinements + 1):
             lv = levels[-1]
             a = assess(lv.tr, lv.res, ropt, cert, smooth_singular=True)
@@ -225,6 +227,12 @@ class Levels:
             if a.next_mesh is None:
                 stop = (f"the next mesh would exceed the node guard ({ropt.max_nodes} points; "
                         f"raise DirectOptions.refinement max_nodes)")
+                break
+            history.append((self.budget.elapsed(), a.error.worst))
+            slow = forecast(history, ropt.tol, ropt.max_refinements + 1 - len(levels),
+                            self.budget.remaining())
+            if slow is not None and split is None:
+                stop, hopeless = slow, True
                 break
             mesh = split or a.next_mesh
             if mesh.intervals == a.tr.mesh.intervals and (
@@ -266,9 +274,15 @@ class Levels:
             f"minimum principle violated by at most "
             f"{sol.checks['minimum_principle']['worst']:.1e}."))
         sol.status, sol.message = v.status, v.message
-        if self.budget.exhausted and stop:
-            # the budget's reason first: it is why the solve ended
-            sol.message = f"Stopped by the budget: {stop}. The answer's checks: {v.message}"
+        if (self.budget.exhausted or hopeless) and stop:
+            # the budget's reason first, in one sentence: it is why the solve ended; the
+            # problem's own advice next; the answer's failed checks by name (their figures
+            # are in checks)
+            hint = f" {problem.failure_hint}" if problem.failure_hint else ""
+            failed_checks = ", ".join(dict.fromkeys(f.check for f in v.failures))
+            sol.message = (f"Stopped by the budget: {stop}.{hint} The last answer (on "
+                           f"{last.tr.mesh.intervals} intervals) fails: {failed_checks}.")
+            sol.info["budget_stop"] = stop
         sol.warm_start = dataclasses.replace(
             sol.warm_start, points={lv.key: (lv.res.w, lv.res.lam_w, lv.res.lam_g)
                                     for lv in levels if lv.key is not None})

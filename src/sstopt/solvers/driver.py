@@ -116,6 +116,10 @@ class AutoOptions:
     indirect: Any = None
 
 
+#: Fewest seconds left of the time budget for which the auto method still polishes.
+POLISH_MIN_S = 1.0
+
+
 class AutoSolver:
     """Direct first; its costate estimates start the indirect method, which polishes.
 
@@ -150,9 +154,20 @@ class AutoSolver:
             out.message = (f"{direct.message} Not polished by the indirect method: it does not "
                            f"handle {why}.")
             return out
+        # the polish gets what the direct solve left of the one time budget
+        left = self.options.direct.time_limit_s - direct.timings.get("total", 0.0)
+        if not left > POLISH_MIN_S:
+            out = dataclasses.replace(direct, method=self.method)
+            why = (f"the direct solve used the time budget ({self.options.direct.time_limit_s:g}"
+                   f" s, time_limit_s)")
+            out.info = {**direct.info, "polish": {"used": False, "reason": why}}
+            out.message = f"{direct.message} Not polished by the indirect method: {why}."
+            return out
+        o = self.options.indirect or _indirect_options_class()()
+        o = dataclasses.replace(o, time_limit_s=min(o.time_limit_s, left))
         work = direct.problem.mayer_form()
         start = to_mayer(direct, direct.problem, work)
-        return from_mayer(polish(work, start, options=self.options.indirect), direct.problem)
+        return from_mayer(polish(work, start, options=o), direct.problem)
 
 
 #: Method name -> solver class (``options_class()``, ``solve(problem, guess, **kw)``).

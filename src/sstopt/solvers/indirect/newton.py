@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -89,7 +90,8 @@ def damped_newton(fun_rj: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
                   fun_r: Callable[[np.ndarray], np.ndarray], z0: np.ndarray, *,
                   tol: float = 1e-10, max_iter: int = 30, sigma_min: float = 1.0 / 1024,
                   project: Callable[[np.ndarray], np.ndarray] | None = None,
-                  max_step: float | None = None, broyden: bool = True) -> NewtonResult:
+                  max_step: float | None = None, broyden: bool = True,
+                  deadline: float | None = None) -> NewtonResult:
     """Solve ``r(z) = 0`` by Newton's method damped by a step size ``sigma`` in (0, 1].
 
     This is the seed's update (A.1.9), ``z <- z - sigma J^-1 r``.  The full
@@ -120,6 +122,9 @@ def damped_newton(fun_rj: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
         Largest ``max |sigma dz|`` of one step (a trust region on the unknowns).
     broyden : bool
         Allow Broyden updates of the Jacobian.
+    deadline : float or None
+        ``time.monotonic()`` past which no new iteration starts (the solve's budget): it
+        ends not converged, saying so.
     """
     z = np.asarray(z0, float).copy()
     r, J = fun_rj(z)
@@ -139,6 +144,9 @@ def damped_newton(fun_rj: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
         if float(np.max(np.abs(r))) <= tol:
             return done(True, it - 1, f"converged: max|r| = {np.max(np.abs(r)):.2e} after "
                         f"{it - 1} iterations")
+        if deadline is not None and time.monotonic() > deadline:
+            return done(False, it - 1, f"the time budget (time_limit_s) ran out after "
+                        f"{it - 1} Newton iterations; max|r| = {np.max(np.abs(r)):.2e}")
         if not np.all(np.isfinite(J)):
             return done(False, it - 1, "non-finite Jacobian")
         try:

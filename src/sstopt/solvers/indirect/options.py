@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 __all__ = ["IndirectOptions"]
@@ -89,6 +90,11 @@ class IndirectOptions:
     scales : tuple of float or None
         State scales ``S`` of the unknowns and residuals; None: the problem's
         ``adjoint_scales``.
+    time_limit_s : float
+        Wall-time budget of one shooting solve from a guess (``solve_from``: the active
+        sets tried, the Newton iterations, the finer integrations), s; ``inf``: none.
+        Newton stops at it, not converged, and says so.  The auto method's polish gets
+        what the direct solve left of its ``time_limit_s``.
     """
 
     steps: int = 600
@@ -112,3 +118,4 @@ class IndirectOptions:
     objective_tol: float = 1e-5
     jit: bool = False
     scales: tuple[float, ...] | None = None
+    time_limit_s: float = math.inf

@@ -9,6 +9,7 @@ that the guess suggests.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 
 import numpy as np
@@ -122,7 +123,10 @@ def solve_from(problem: OptimalControlProblem, guess: InitialGuess | Solution,
     """
     attempts: list[Solution] = []
     s = stop_index(problem, o)
+    deadline = (time.monotonic() + o.time_limit_s) if math.isfinite(o.time_limit_s) else None
     for stop_fixed, active in _structures(problem, guess, o):
+        if attempts and deadline is not None and time.monotonic() > deadline:
+            break                          # out of time: no other active set
         t0 = time.perf_counter()
         if s is not None and not stop_fixed and o.free_stop == "search":
             from .stop_search import search_lambda_q_zero  # noqa: PLC0415
@@ -132,11 +136,12 @@ def solve_from(problem: OptimalControlProblem, guess: InitialGuess | Solution,
             setup = make_setup(problem, o, stop_fixed=stop_fixed, active_upper=active)
             build = time.perf_counter() - t0
             setup, z0 = start_from(setup, guess)
-            nr = setup.newton(z0)
+            nr = setup.newton(z0, deadline=deadline)
             sol = assemble_solution(setup, nr, method=method, reference=reference,
                                     timings={"build": build,
                                              "solve": time.perf_counter() - t0 - build})
-            sol = _finer_until_accurate(setup, nr, sol, reference=reference, method=method)
+            sol = _finer_until_accurate(setup, nr, sol, reference=reference, method=method,
+                                        deadline=deadline)
         attempts.append(sol)
         if sol.success or not _wrong_active_set(sol):
             break
@@ -154,16 +159,19 @@ ACCURACY_CHECKS = frozenset({"hamiltonian_max_dev", "refined_change", "resim_max
 
 
 def _finer_until_accurate(setup: ShootingSetup, nr: NewtonResult, sol: Solution, *,
-                          reference: Solution | None, method: str) -> Solution:
-    """Double the steps while only accuracy checks fail (up to ``options.max_steps``)."""
+                          reference: Solution | None, method: str,
+                          deadline: float | None = None) -> Solution:
+    """Double the steps while only accuracy checks fail (up to ``options.max_steps``; none
+    started past ``deadline``, a ``time.monotonic()``)."""
     doubled = 0
     t0 = time.perf_counter()
     while (not sol.success and nr.converged and sol.info.get("failed_checks")
+           and (deadline is None or time.monotonic() <= deadline)
            and set(sol.info["failed_checks"]) <= ACCURACY_CHECKS
            and 2 * setup.layout.steps <= setup.options.max_steps):
         fine = refine_setup(setup, dataclasses.replace(setup.options,
                                                        steps=2 * setup.layout.steps), nr.z)
-        nr_fine = fine.newton(nr.z)
+        nr_fine = fine.newton(nr.z, deadline=deadline)
         if not nr_fine.converged:
             break
         setup, nr, doubled = fine, nr_fine, doubled + 1
