@@ -166,6 +166,12 @@ def _heat_limit(case: Case) -> float | None:
     return case.mission.heat_load_max_BTU_ft2
 
 
+#: A fixed final flight-path angle at least this steep (deg) gets its own sentence in the
+#: failure hint: the answers found at 89 deg turn with lift at 36,000-40,000 psf (the
+#: baseline's peak is 9,040 psf), and their refinement does not converge.
+STEEP_GAMMAF_DEG = 45.0
+
+
 def _failure_hint(case: Case) -> str:
     """What a failed solve may mean besides IPOPT's own trouble (``failure_hint``).
 
@@ -175,6 +181,12 @@ def _failure_hint(case: Case) -> str:
     """
     hint = ("The mission may be beyond this vehicle: loosen its limits (heat load, dynamic "
             "pressure, final time) or strengthen the engine.")
+    g = case.mission.gammaf_deg
+    if g is not None and abs(g) >= STEEP_GAMMAF_DEG:
+        hint = (f"A final flight-path angle of {g:g} deg makes the flight turn hard at its "
+                f"end, with lift at a high dynamic pressure: a trajectory the mesh resolves "
+                f"slowly, if at all; a shallower mission.gammaf_deg or a dynamic-pressure "
+                f"limit (mission.q_max_psf) may make it tractable. {hint}")
     lim = _heat_limit(case)
     if lim is None:
         return hint

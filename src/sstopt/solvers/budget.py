@@ -37,12 +37,17 @@ FORECAST_LEVELS = 3
 #: (a margin: hp refinement converges in steps, an error may drop tenfold in one level).
 FORECAST_MARGIN = 3.0
 
+#: :func:`forecast` judges only an error above this many times the tolerance (near it, the
+#: last levels' knots and objective decide, not the pace).
+FORECAST_FAR = 100.0
+
 
 def forecast(history: list[tuple[float, float]], tol: float, levels_left: int,
              remaining_s: float) -> str | None:
     """Why the refinement cannot end within its budget at its pace, or None.
 
-    ``history`` holds ``(elapsed s, estimated error)`` of each level solved so far.  From
+    ``history`` holds ``(elapsed s, estimated error)`` of each level solved so far.  An
+    error within :data:`FORECAST_FAR` times ``tol`` is never judged.  From
     the last :data:`FORECAST_LEVELS`, the error falls by a factor ``r`` per level
     (geometric mean); reaching ``tol`` needs ``n = log(e / tol) / log(1 / r)`` more levels,
     each at least as long as the last one.  When ``n`` exceeds :data:`FORECAST_MARGIN`
@@ -53,7 +58,7 @@ def forecast(history: list[tuple[float, float]], tol: float, levels_left: int,
     if len(history) < FORECAST_LEVELS:
         return None
     e0, e1 = history[-FORECAST_LEVELS][1], history[-1][1]
-    if not (e1 > tol and e0 > 0.0):
+    if not (e1 > FORECAST_FAR * tol and e0 > 0.0):
         return None
     r = (e1 / e0) ** (1.0 / (FORECAST_LEVELS - 1))
     per_level = history[-1][0] - history[-2][0]
@@ -144,6 +149,11 @@ class Budget:
         self.exhausted = True
         raise BudgetExhausted(self.time_message())
 
+    def give_up(self) -> None:
+        """Mark the budget as spent without raising (the refinement's :func:`forecast` said
+        it cannot end within it): the solve then starts nothing new."""
+        self.exhausted = True
+
     def check_memory(self, intervals: int, points: int) -> None:
         """Raise :class:`BudgetExhausted` when a mesh's NLP would exceed the memory limit."""
         need = nlp_memory_mb(points)
@@ -161,4 +171,4 @@ class Budget:
 
 
 __all__ = ["FORECAST_LEVELS", "FORECAST_MARGIN", "MEMORY_BYTES_PER_POINT2", "Budget",
-           "BudgetExhausted", "forecast", "nlp_memory_mb", "wall_bucket"]
+           "BudgetExhausted", "FORECAST_FAR", "forecast", "nlp_memory_mb", "wall_bucket"]

@@ -119,7 +119,7 @@ class DirectCollocation:
                                  f"{diagnosed[0].message}")
         if (diagnose and cold_fallback and problem.diagnose is not None
                 and not best.success and best.status != Status.INFEASIBLE
-                and not self._budget.expired()):
+                and not self._budget.exhausted and not self._budget.expired()):
             self._diagnose(problem, best)
         return account(best, log, t_start)
 

@@ -232,7 +232,9 @@ class Levels:
             slow = forecast(history, ropt.tol, ropt.max_refinements + 1 - len(levels),
                             self.budget.remaining())
             if slow is not None and split is None:
+                # the solve ends here, as by its budget: another start would refine as slowly
                 stop, hopeless = slow, True
+                self.budget.give_up()
                 break
             mesh = split or a.next_mesh
             if mesh.intervals == a.tr.mesh.intervals and (
