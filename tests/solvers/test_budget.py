@@ -14,12 +14,28 @@ from sstopt.solvers import budget as bud
 from sstopt.status import Status
 
 
-def test_wall_time_buckets_never_exceed_what_is_left():
+def test_wall_time_buckets_are_what_is_left_within_9_percent():
     for left in (0.1, 0.7, 1.0, 3.0, 299.0, 300.0, 1e5):
         w = bud.wall_bucket(left)
-        assert w <= max(left, bud.MIN_WALL_S) and w > left / 2 - 1e-12
-        assert math.log2(w) == int(math.log2(w))        # few solver variants per NLP
+        assert w <= max(left, bud.MIN_WALL_S)
+        assert w >= min(left, 1e300) * 2.0 ** (-1.0 / bud.WALL_STEPS) * (1 - 1e-12) or (
+            w == bud.MIN_WALL_S)
+        k = bud.WALL_STEPS * math.log2(w)
+        assert abs(k - round(k)) < 1e-9 or w == bud.MIN_WALL_S   # few variants per NLP
+    assert bud.wall_bucket(299.0) == bud.wall_bucket(298.0)
     assert bud.wall_bucket(math.inf) is None
+
+
+def test_the_forecast_stops_a_refinement_that_cannot_end_within_its_budget():
+    slow = [(3.0, 7.8e-2), (7.0, 4.6e-2), (12.0, 5.9e-2)]      # gammaf 89 deg, measured
+    why = bud.forecast(slow, 1e-6, 10, 288.0)
+    assert why is not None and "cannot end within its budget" in why
+    fast = [(1.0, 1e-2), (2.0, 1e-4), (3.0, 1e-6 * 50)]          # near the tolerance
+    assert bud.forecast(fast, 1e-6, 10, 288.0) is None
+    steady = [(1.0, 3.6e-2), (2.0, 1.7e-2), (3.0, 5.2e-3)]      # 2.6x per level: 8 levels
+    assert bud.forecast(steady, 1e-6, 10, 288.0) is None
+    assert bud.forecast(steady[:2], 1e-6, 10, 288.0) is None    # too early to judge
+    assert bud.forecast(steady, 1e-6, 10, 2.0) is not None      # but not in 2 s
 
 
 def test_memory_estimate_grows_with_the_square_of_the_points():

@@ -2,12 +2,14 @@
 
 A solve (:class:`~sstopt.solvers.direct.DirectCollocation`) starts a :class:`Budget`
 from its options (``time_limit_s``, ``memory_limit_mb``).  Every IPOPT run is given
-what is left of the time (IPOPT's ``max_wall_time``, rounded down to a power of two so
-that a transcription keeps a handful of solver variants), no NLP is started once the
-time is out, and no mesh is built whose NLP the memory estimate
-(:func:`nlp_memory_mb`) puts above the limit: the refinement then stops with
-:class:`BudgetExhausted`, and the solve ends ``not_converged`` with the best answer
-found, the reason and what to try next.
+what is left of the time (IPOPT's ``max_wall_time``, rounded down by less than 9 % to
+a grid of eight steps per doubling, :func:`wall_bucket`, so that a transcription
+solved again keeps a few solver variants), no NLP is started once the time is out,
+and no mesh is built whose NLP the memory estimate (:func:`nlp_memory_mb`) puts above
+the limit: the refinement then stops with :class:`BudgetExhausted`, and the solve ends
+``not_converged`` with the best answer found, the reason and what to try next.  A
+refinement whose pace cannot reach its tolerance within what is left (:func:`forecast`)
+ends the solve the same way, at once, rather than at the limit.
 """
 
 from __future__ import annotations
@@ -84,14 +86,24 @@ def nlp_memory_mb(points: int) -> float:
     return MEMORY_BYTES_PER_POINT2 * float(points) ** 2 / 1e6
 
 
-def wall_bucket(remaining: float) -> float | None:
-    """IPOPT's ``max_wall_time`` for ``remaining`` seconds: the power of two below it.
+#: Steps of :func:`wall_bucket`'s grid per doubling of the time: IPOPT gets at least
+#: ``2^(-1/8)`` (92 %) of what is left.
+WALL_STEPS = 8
 
-    None (no limit) for an infinite budget; :data:`MIN_WALL_S` at least.
+
+def wall_bucket(remaining: float) -> float | None:
+    """IPOPT's ``max_wall_time`` for ``remaining`` seconds: the grid value at or below it.
+
+    The grid is ``2^(k / WALL_STEPS)`` s (:data:`WALL_STEPS`): within 9 % of what is left,
+    and the same value for solves that start with about as much left (the solver variant
+    of a transcription is built once per value).  None (no limit) for an infinite
+    budget; :data:`MIN_WALL_S` at least.
     """
     if not math.isfinite(remaining):
         return None
-    return max(MIN_WALL_S, 2.0 ** math.floor(math.log2(max(remaining, MIN_WALL_S))))
+    r = max(remaining, MIN_WALL_S)
+    k = math.floor(WALL_STEPS * math.log2(r) + 1e-9)
+    return max(MIN_WALL_S, min(r, 2.0 ** (k / WALL_STEPS)))
 
 
 @dataclass
@@ -171,4 +183,5 @@ class Budget:
 
 
 __all__ = ["FORECAST_LEVELS", "FORECAST_MARGIN", "MEMORY_BYTES_PER_POINT2", "Budget",
-           "BudgetExhausted", "FORECAST_FAR", "forecast", "nlp_memory_mb", "wall_bucket"]
+           "BudgetExhausted", "FORECAST_FAR", "WALL_STEPS", "forecast", "nlp_memory_mb",
+           "wall_bucket"]
