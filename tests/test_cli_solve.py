@@ -296,3 +296,25 @@ def test_python_m_sstopt_solve_json():
     assert data["status"] == "optimal"
     assert data["W_ratio"] == pytest.approx(0.58865, abs=1e-3)
     assert "Traceback" not in proc.stderr
+
+
+def test_a_steep_final_flight_path_angle_ends_fast_with_one_line():
+    """gammaf = 89 deg (a valid value): the refinement cannot converge at its pace, so the
+    solve ends early (not at the 300 s budget) with a definite status, one line saying why
+    and the ascent's own advice (its failure_hint); CVODES's diagnostics never show."""
+    import time
+
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "sstopt", "solve", "--set",
+                           "mission.gammaf_deg=89"], capture_output=True, text=True,
+                          timeout=300, check=False)
+    wall = time.perf_counter() - t0
+    assert proc.returncode == 1, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if not ln.startswith("sstopt: level ")]
+    assert lines[0].startswith("sstopt: solving")
+    verdict = [ln for ln in lines[1:] if ln.strip()]
+    assert len(verdict) == 1, proc.stderr                   # one line, nothing from CVODES
+    assert verdict[0].startswith("sstopt: not_converged: Stopped by the budget: the mesh "
+                                 "refinement cannot end within its budget")
+    assert "final flight-path angle of 89 deg" in verdict[0]
+    assert wall < 150.0                                      # the budget is 300 s
