@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -51,10 +52,13 @@ def test_memory_estimate_grows_with_the_square_of_the_points():
 ENDLESS = RefinementOptions(tol=1e-15, objective_tol=1e-15, max_refinements=1000)
 
 
-def test_an_out_of_time_solve_ends_not_converged_with_its_best_answer(caplog):
-    """The Goddard rocket against unreachable tolerances keeps refining: a 4 s budget ends
-    it, with the refinement's last answer, the reason first, and a progress line per
-    level."""
+def test_an_out_of_time_solve_ends_not_converged_with_its_best_answer(caplog, monkeypatch):
+    """The Goddard rocket against unreachable tolerances keeps refining (the forecast of
+    its pace turned off): a 4 s budget ends it, with the refinement's last answer, the
+    reason first, and a progress line per level."""
+    from sstopt.solvers import direct_levels
+
+    monkeypatch.setattr(direct_levels, "forecast", lambda *a, **k: None)
     t0 = time.perf_counter()
     with caplog.at_level(logging.INFO, logger="sstopt.solvers.progress"):
         s = DirectCollocation(DirectOptions(time_limit_s=4.0, refinement=ENDLESS)).solve(
@@ -70,7 +74,27 @@ def test_an_out_of_time_solve_ends_not_converged_with_its_best_answer(caplog):
                           for m in levels)
 
 
-def test_no_mesh_beyond_the_memory_estimate_is_built():
+def test_a_refinement_that_cannot_reach_its_tolerance_ends_at_once():
+    """Against unreachable tolerances and three refinements the forecast of the
+    refinement's pace ends the solve after its third level, not at max_refinements,
+    saying why in one sentence."""
+    t0 = time.perf_counter()
+    few = dataclasses.replace(ENDLESS, max_refinements=3)
+    s = DirectCollocation(DirectOptions(time_limit_s=300.0, refinement=few)).solve(
+        goddard_rocket())
+    assert s.status is Status.NOT_CONVERGED
+    assert s.message.startswith("Stopped by the budget: the mesh refinement cannot end "
+                                "within its budget at its pace")
+    assert "fails: " in s.message and "\n" not in s.message
+    assert s.objective == pytest.approx(-1.012837, rel=1e-5)      # the best answer so far
+    assert "budget_stop" in s.info and len(s.info["meshes"]) == 3
+    assert time.perf_counter() - t0 < 120.0
+
+
+def test_no_mesh_beyond_the_memory_estimate_is_built(monkeypatch):
+    from sstopt.solvers import direct_levels
+
+    monkeypatch.setattr(direct_levels, "forecast", lambda *a, **k: None)
     o = DirectOptions(memory_limit_mb=bud.nlp_memory_mb(200), time_limit_s=120.0,
                       refinement=ENDLESS)
     s = DirectCollocation(o).solve(goddard_rocket())

@@ -25,7 +25,9 @@ from ..ocp import InitialGuess, OptimalControlProblem
 #: its discretisations 1.0128319, 1.0128356 and 1.0128363 for nh = 100, 200 and 400
 #: intervals (as quoted by public COPS verification scripts); their differences shrink
 #: by 5.2 per halving of h, and the extrapolation to h -> 0 gives 1.0128365, which
-#: rounds to the value below (the continuous problem's optimum, within 2e-7).
+#: rounds to the value below (the continuous problem's optimum, within 2e-7).  The direct
+#: solver's certified optimum is 1.0128369 (32 intervals of degree 5, its singular arc
+#: smoothed; the re-simulated control reaches it within 4e-8): the same value to 1e-6.
 GODDARD_ROCKET_OPTIMUM = 1.012837
 
 #: The COPS rocket's constants (``h0 = m0 = g0 = 1``): the thrust limit over the weight
