@@ -298,6 +298,7 @@ def test_python_m_sstopt_solve_json():
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow      # about 60 s: eight mesh levels before the forecast stops it
 def test_a_steep_final_flight_path_angle_ends_fast_with_one_line():
     """gammaf = 89 deg (a valid value): the refinement cannot converge at its pace, so the
     solve ends early (not at the 300 s budget) with a definite status, one line saying why

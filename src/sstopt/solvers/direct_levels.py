@@ -183,7 +183,7 @@ class Levels:
         Stops when every interval's estimated error is within the tolerance
         (``refinement.tol``), the objective changed by less than ``refinement.objective_tol``
         from the previous mesh and the re-simulation agrees; when it does not
-        (local errors add up over a long flight), the tolerance is divided
+        (local errors add up over a long horizon), the tolerance is divided
         by ten and refinement goes on (at most ``refinement.resim_retries`` times).
         The node guard (``max_nodes``) and ``max_refinements`` stop it too, and for a warm
         start a final-time cap lifted beyond ``cap_limit`` (:data:`WARM_CAP_LIFTS`).
@@ -218,7 +218,7 @@ class Levels:
                     split = split_at(a, verified[0].checks["resim_path_failed"])
                 else:
                     # The error estimate is met but the re-simulation disagrees: local
-                    # errors added up over a long flight, or a coarse mesh misplaced a
+                    # errors added up over a long horizon, or a coarse mesh misplaced a
                     # switch.  Go on against a tenfold tighter estimate.
                     retries -= 1
                     ropt = dataclasses.replace(ropt, tol=ropt.tol / 10.0)
