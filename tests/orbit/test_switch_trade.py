@@ -35,7 +35,8 @@ def test_blocks_and_figure_from_rows(tmp_path):
     trade = {"points": [ROW, {**ROW, "mach_forced": 12.0, "certified": False}], "free": free}
     blocks = trade_blocks(trade)
     kinds = [k for k, _ in blocks]
-    assert kinds == ["h", "p", "table", "p", "table", "p"]
+    assert kinds == ["h", "p", "table", "p", "table", "p", "p"]
+    assert blocks[6][1].startswith("Not certified: forced switch at Mach 12: optimal")
     header, rows = blocks[2][1]
     assert len(rows) == 3 and rows[-1][0] == "free: 24.40"
     assert blocks[4][1][1] == [["vehicle.aero.CD0", "-1.2e+05", "-0.016", "-28.8"]]

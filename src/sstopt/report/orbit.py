@@ -188,13 +188,14 @@ def trade_blocks(trade: Mapping[str, Any]) -> list[tuple[str, Any]]:
 
     rows = [[num(p["mach_forced"], ".0f"), p["status"], num(p["W_orbit_ratio"], ".5f"),
              num(p["payload_orbit_lb"], ",.0f"), num(p["switch_h_ft"], ",.0f"),
-             num(p["switch_q_psf"], ".0f"), num(p["rocket_ideal_dv_fps"], ",.0f")]
+             num(p["switch_q_psf"], ".0f"), num(p["rocket_ideal_dv_fps"], ",.0f"),
+             num(p.get("solve_s"), ".0f")]
             for p in trade["points"]]
     f = trade["free"]
     rows.append([f"free: {num(f['switch_mach'], '.2f')}", f["status"],
                  num(f["W_orbit_ratio"], ".5f"), num(f["payload_orbit_lb"], ",.0f"),
                  num(f["switch_h_ft"], ",.0f"), num(f["switch_q_psf"], ".0f"),
-                 num(f["rocket_ideal_dv_fps"], ",.0f")])
+                 num(f["rocket_ideal_dv_fps"], ",.0f"), num(f.get("solve_s"), ".0f")])
     sens = [[k, num(v, ".4g"), num(f.get("dlnW_orbit_dlnp", {}).get(k), ".4g"),
              num(f.get("S_lb_per_percent", {}).get(k), ",.1f")]
             for k, v in (f.get("dW_orbit_dp") or {}).items()]
@@ -205,7 +206,8 @@ def trade_blocks(trade: Mapping[str, Any]) -> list[tuple[str, Any]]:
                    "scramjet to rocket, the switch altitude free up to 200,000 ft, beside the "
                    "free optimum (docs/model.md section 10)."),
         ("table", (["switch Mach", "status", "W_orbit/W0", "payload (lb)",
-                         "switch h (ft)", "switch q (psf)", "rocket ideal dv (ft/s)"], rows)),
+                         "switch h (ft)", "switch q (psf)", "rocket ideal dv (ft/s)",
+                         "solve (s)"], rows)),
         ("p", "Sensitivity of the mass in orbit at the free optimum to the seed's vehicle "
                    "constants and the rocket's, from the NLP's multipliers (dW_orbit/dp = -W0 "
                    "dJ*/dp); per percent of p it is the form of the seed's S1-S4 (lb in orbit "
@@ -218,4 +220,14 @@ def trade_blocks(trade: Mapping[str, Any]) -> list[tuple[str, Any]]:
         ("table", (["constant p", "dW_orbit/dp (lb per unit)", "dln W_orbit / dln p",
                     "lb per percent of p"], sens)),
         ("p", sanity_paragraph(trade)),
+        *[("p", f"Not certified: {label}: {r['status']}: "
+                f"{' '.join(str(r.get('message') or '').split())[:600]}")
+          for label, r in _uncertified(trade)],
     ]
+
+
+def _uncertified(trade: Mapping[str, Any]) -> list[tuple[str, Mapping[str, Any]]]:
+    """``(label, row)`` of every trade solve that was not certified."""
+    rows = [(f"forced switch at Mach {p['mach_forced']:g}", p) for p in trade["points"]]
+    rows.append(("free optimum", trade["free"]))
+    return [(label, r) for label, r in rows if not r.get("certified")]

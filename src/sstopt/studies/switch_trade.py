@@ -54,6 +54,8 @@ def _row(case: Case, sol, mach: float | None) -> dict[str, Any]:
     sw = s.get("switch") or {}
     row.update({f"switch_{k}": sw.get(k) for k in ("mach", "h_ft", "t_s", "q_psf", "W_lb")})
     row["rocket_ideal_dv_fps"] = (s.get("delta_v_fps") or {}).get("ideal")
+    row["solve_s"] = float(sol.timings.get("total", math.nan))
+    row["message"] = sol.message
     return row
 
 
