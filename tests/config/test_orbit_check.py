@@ -29,7 +29,7 @@ def test_preset_is_the_baseline_vehicle_flown_to_a_100_nmi_orbit():
       'planet.gravity="constant"'], "planet.gravity"),
     (["mission.orbit.altitude_ft=1e5", "mission.switch.h_max_ft=2e5"],
      "mission.orbit.altitude_ft"),
-    (['atmosphere.model="us1976"'], "atmosphere.model"),
+    (['atmosphere.model="us1976"', "mission.orbit.altitude_ft=1.7e6"], "atmosphere.model"),
     (['mission.objective="min-heat-load"'], "mission.objective"),
     (["vehicle.structure.rocket_tank_fraction=1"], "vehicle.structure.rocket_tank_fraction"),
 ])
@@ -50,3 +50,8 @@ def test_cli_exits_2_on_a_bad_switch():
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stdout == ""
     assert len(proc.stderr.splitlines()) == 1 and "mission.switch" in proc.stderr
+
+
+def test_the_1976_atmosphere_flies_to_a_100_nmi_orbit():
+    case = load_case("to-orbit", ['atmosphere.model="us1976"'])
+    assert case.atmosphere.h_range_ft[1] > case.mission.orbit.altitude_ft

@@ -15,7 +15,14 @@ import numpy as np
 import pytest
 
 from sstopt.models import US1976Atmosphere
-from sstopt.models.us1976 import FT, PSF_PER_PA, SLUG_FT3_PER_KG_M3, layer_state
+from sstopt.models import us1976_upper as upper
+from sstopt.models.us1976 import (
+    FT,
+    PSF_PER_PA,
+    SLUG_FT3_PER_KG_M3,
+    layer_state,
+    upper_layer_state,
+)
 
 R0 = 6_356_766.0
 
@@ -90,3 +97,43 @@ def test_smooth_to_second_derivatives_across_a_layer_base():
     # numbers and symbols use one interpolant
     assert float(ca.Function("p", [hs], [ATM.pressure(hs)])(123_456.0)) == pytest.approx(
         ATM.pressure(123_456.0), rel=1e-14)
+
+
+# --- above 86 km: the standard's thermosphere (models/us1976_upper.py) ---------------------
+UPPER_Z_KM = np.array([86.5, 88, 90, 95, 100, 105, 110, 115, 120, 130, 150, 180, 185, 200,
+                       250, 300, 400, 499])
+
+
+def test_thermosphere_agrees_with_the_independent_ussa1976_package():
+    # ussa1976 (Rayference) integrates the standard's section 1.3 on its own grid, with
+    # atomic hydrogen; left out here, hydrogen has < 2.5e-4 of the density below 500 km
+    ussa1976 = pytest.importorskip("ussa1976")
+    ref = ussa1976.compute(z=UPPER_Z_KM * 1000.0, variables=["t", "p", "rho"])
+    T, p, rho, _ = upper.state(UPPER_Z_KM)
+    assert np.max(np.abs(T / ref.t.values - 1)) < 1e-3
+    assert np.max(np.abs(rho / ref.rho.values - 1)) < 1e-3
+    assert np.max(np.abs(p / ref.p.values - 1)) < 4e-3
+
+
+def test_thermosphere_temperature_is_the_standards_closed_form():
+    T, dT = upper.temperature(np.array([86.0, 91.0, 110.0, 120.0, 500.0]))  # T11 at 500 km
+    np.testing.assert_allclose(T, [186.8673, 186.8673, 240.0, 360.0, 999.2356], atol=2e-3)
+    # the layers join with a continuous gradient (12 K/km at 110 and 120 km)
+    z = np.array([110.0 - 1e-6, 110.0 + 1e-6, 120.0 - 1e-6, 120.0 + 1e-6])
+    np.testing.assert_allclose(upper.temperature(z)[1], 12.0, rtol=1e-3)
+
+
+def test_one_spline_from_the_ground_to_500_km_meets_both_parts():
+    lo, hi = ATM.h_range_ft
+    assert hi == pytest.approx(500_000.0 / FT)
+    # at 86 km the lower layers and the thermosphere agree
+    T_lo, p_lo, _ = layer_state(np.array([86_000.0]))
+    T_up, p_up = upper_layer_state(np.array([86_000.0]))
+    assert abs(T_up[0] / T_lo[0] - 1) < 1e-5 and abs(p_up[0] / p_lo[0] - 1) < 1e-4
+    # the spline between its nodes: rho = p / (R T_M) is the mixture's density
+    z = np.linspace(86_100.0, 499_000.0, 997)
+    _, p_ref, rho_ref, _ = upper.state(z / 1000.0)
+    p_s, rho_s, a_s = ATM.state(z / FT)
+    assert np.max(np.abs(np.log(np.asarray(p_s, float) / PSF_PER_PA / p_ref))) < 3e-4
+    assert np.max(np.abs(np.asarray(rho_s, float) / SLUG_FT3_PER_KG_M3 / rho_ref - 1)) < 1e-3
+    assert np.all(np.diff(np.asarray(rho_s, float)) < 0)

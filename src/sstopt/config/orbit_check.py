@@ -72,5 +72,5 @@ def validate_orbit(case: Case) -> None:
         raise _refuse("atmosphere.model", f'"{case.atmosphere.model}"', f"is defined up to "
                       f"{hi:.0f} ft, below the orbit's {h_orbit:.1f} ft, so the rocket "
                       f"phases cannot fly in it (the U.S. 1976 atmosphere is implemented to "
-                      f"86 km, where the standard's composition-dependent upper layers "
-                      f"begin)", '"exponential" for the to-orbit mission')
+                      f"500 km: above, the standard's atomic hydrogen, left out, matters)",
+                      '"exponential" for an orbit above 500 km')

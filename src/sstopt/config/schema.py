@@ -318,7 +318,7 @@ _EXPLICIT: tuple[KeySpec, ...] = (
     _spec("atmosphere.rho_ref_slug_ft3", F, "slug/ft^3", "density at h_ref", 1e-12, 1.0),
     _spec("atmosphere.sound_speed_fps", F, "ft/s", "constant speed of sound", 10, 1e5),
     _spec("atmosphere.model", S, "", "atmosphere: \"exponential\" (the seed's) or \"us1976\" "
-          "(U.S. Standard Atmosphere 1976 to 86 km; h is then geometric altitude above sea "
+          "(U.S. Standard Atmosphere 1976 to 500 km; h is then geometric altitude above sea "
           "level)"),
     # heating
     _spec("heating.V_ref_fps", F, "ft/s", "reference speed of the heating rate", 1, 1e7),

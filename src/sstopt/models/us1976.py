@@ -1,4 +1,4 @@
-"""The U.S. Standard Atmosphere 1976 to 86 km, smooth to second derivatives (docs/model.md 1.2).
+"""The U.S. Standard Atmosphere 1976 to 500 km, smooth to second derivatives (docs/model.md 1.2).
 
 The standard (NOAA/NASA/USAF, *U.S. Standard Atmosphere, 1976*, NASA-TM-X-74335) defines
 temperature as piecewise linear in geopotential altitude ``H = r0 Z / (r0 + Z)`` (``Z``
@@ -16,6 +16,11 @@ has its kinks, the largest error with nodes every 250 m is 5.7e-4 (0.057 %) in `
 nodes are closer to the kinks but curve sharply there: with 50 m (errors 1e-4) the
 collocation of the baseline did not re-simulate within 1e-4 at 192 intervals (mesh
 doubling), with 250 m it certifies (docs/model.md sections 1.2 and 7.4).
+
+Above 86 km the same two splines continue through the thermosphere of
+:mod:`sstopt.models.us1976_upper` (the standard's section 1.3, to 500 km), with ``T`` the
+molecular-scale temperature there, so one interpolant serves the ascent and the flight to
+orbit; at 86 km the two parts meet within 1e-5 in ``T`` and ``p`` (measured).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
+from . import us1976_upper as upper
 from .backend import ops
 from .tables import evaluate_interpolant
 
@@ -89,9 +95,38 @@ def layer_state(z_m):
     return T, p, p / (R_AIR * T)
 
 
+#: Spacing of the spline nodes above 86 km, m: every 500 m to 150 km (the temperature's
+#: ellipse and its bend at 120 km), 2.5 km above.  The spline's largest errors against
+#: :mod:`~sstopt.models.us1976_upper` are next to the standard's own kinks: 6e-4 in ``T_M``
+#: at 86.2 km (the lower layers' gradient meets the isothermal 86-91 km layer) and 2e-4 in
+#: ``ln p`` at 99.8 km (where the standard's N2 equation changes its molecular weight);
+#: measured, tests/models/test_us1976.py.  250 m below 150 km halves them (606 nodes
+#: against 268).
+UPPER_NODES_M = ((150_000.0, 500.0), (upper.TOP_KM * 1000.0, 2500.0))
+
+
+def upper_nodes() -> np.ndarray:
+    """Spline nodes above 86 km, m geometric (:data:`UPPER_NODES_M`)."""
+    z, lo = [], upper.BOTTOM_KM * 1000.0
+    for top, step in UPPER_NODES_M:
+        z.append(np.arange(lo + step, top + 0.5 * step, step))
+        lo = top
+    return np.concatenate(z)
+
+
+def upper_layer_state(z_m):
+    """``(T_M K, p Pa)`` above 86 km: the molecular-scale temperature ``T M0 / M`` (``T``
+    kinetic, ``M`` the mean molecular weight) and the pressure of
+    :mod:`~sstopt.models.us1976_upper`, so that ``rho = p / (R_air T_M)`` and ``a =
+    sqrt(gamma R_air T_M)`` (the speed of sound of the local mixture) hold as below."""
+    T, p, _, M = upper.state(np.asarray(z_m, float) / 1000.0)
+    return T * M0_KG_KMOL / M, p
+
+
 @functools.lru_cache(maxsize=4)
 def _splines(step_m: float):
-    """B-spline interpolants of ``ln p`` (p in psf) and ``T`` (K) over geometric altitude (ft)."""
+    """B-spline interpolants of ``ln p`` (p in psf) and ``T`` (K; the molecular-scale
+    temperature above 86 km) over geometric altitude (ft)."""
     z_lo, z_hi = -5000.0, 86_000.0
     # nodes: a uniform grid plus every layer base (geometric), so the spline is exact there
     bases = [R0_M * h * 1000.0 / (R0_M - h * 1000.0) for h in LAYER_BASES_KM]
@@ -100,8 +135,11 @@ def _splines(step_m: float):
     z = z[np.concatenate([[True], np.diff(z) > 0.2 * step_m])]  # drop near-duplicates
     z[-1] = z_hi
     T, p, _ = layer_state(z)
-    h_ft = z / FT
-    data = np.column_stack([np.log(p * PSF_PER_PA), T]).ravel()
+    zu = upper_nodes()
+    Tu, pu = upper_layer_state(zu)
+    h_ft = np.concatenate([z, zu]) / FT
+    data = np.column_stack([np.log(np.concatenate([p, pu]) * PSF_PER_PA),
+                            np.concatenate([T, Tu])]).ravel()
     return ca.interpolant("us1976", "bspline", [h_ft], data), (float(h_ft[0]), float(h_ft[-1]))
 
 
@@ -110,7 +148,9 @@ class US1976Atmosphere:
     """U.S. Standard Atmosphere 1976 in working units (ft, psf, slug/ft^3, ft/s).
 
     ``h`` is geometric altitude above sea level, ft, valid from -16,404 ft (-5 km) to
-    282,152 ft (86 km).  Outside that range :attr:`h_range_ft` bounds the NLP's altitude.
+    1,640,420 ft (500 km; above 86 km the thermosphere of
+    :mod:`~sstopt.models.us1976_upper`).  Outside that range :attr:`h_range_ft` bounds the
+    NLP's altitude.
 
     Parameters
     ----------
@@ -124,7 +164,7 @@ class US1976Atmosphere:
 
     @property
     def h_range_ft(self) -> tuple[float, float]:
-        """Altitudes (ft) where the model is defined: -5 km to 86 km geometric."""
+        """Altitudes (ft) where the model is defined: -5 km to 500 km geometric."""
         return _splines(self.node_spacing_m)[1]
 
     def state(self, h):
@@ -139,7 +179,8 @@ class US1976Atmosphere:
         return p, rho, a
 
     def temperature_K(self, h):
-        """Temperature, K, at geometric altitude ``h`` (ft)."""
+        """Temperature, K, at geometric altitude ``h`` (ft): kinetic to 80 km, the
+        molecular-scale ``T M0 / M`` above (within 0.04 % of the kinetic at 86 km)."""
         return evaluate_interpolant(_splines(self.node_spacing_m)[0], (h,))[1]
 
     def pressure(self, h):
