@@ -107,6 +107,26 @@ def test_the_orbit_is_reached_and_the_rocket_equation_holds(preset):
     assert abs(dv["balance"]) < 1e-3 * dv["ideal"] + 1.0
 
 
+
+@pytest.mark.slow
+def test_the_1976_atmosphere_flies_to_orbit_certified():
+    """With the U.S. 1976 atmosphere (the standard's thermosphere above 86 km) the to-orbit
+    optimum is certified and its independently re-simulated orbit is the target within
+    0.1 %, and the mass in orbit is within 1 % of the exponential atmosphere's (0.59488
+    against 0.59449 W0, measured)."""
+    case = load_case("to-orbit", ['atmosphere.model="us1976"'])
+    sol = _certified(sstopt.solve(case))
+    names = list(sol.phases)
+    orb = orbit_record(case, resimulate_chain(case, sol)[names[-1]])
+    h = case.mission.orbit.altitude_ft
+    assert orb["perigee_ft"] == pytest.approx(h, rel=1e-3)
+    assert orb["apogee_ft"] == pytest.approx(h, rel=1e-3)
+    top = max(float(ph.x[1].max()) for ph in sol.phases.values())
+    assert top > 86_000.0 / 0.3048          # it flew through the thermosphere
+    base = orbit_summary(load_case("to-orbit"), sstopt.solve(load_case("to-orbit")))
+    assert orbit_summary(case, sol)["W_orbit_ratio"] == pytest.approx(
+        base["W_orbit_ratio"], rel=1e-2)
+
 #: Configurations where a forced switch at Mach 25 and 200,000 ft can reach the orbit: with
 #: the preset's planet (inverse-square gravity, the Earth's rotation) the switch's energy
 #: height (9.903e6 ft) is above the 100 nmi orbit's (9.547e6 ft), which the rocket, adding

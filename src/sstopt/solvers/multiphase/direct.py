@@ -37,6 +37,7 @@ from ..interpolate import INTERPOLATE_MAX_ERROR
 from ..options import DirectOptions
 from ..radau import RadauMesh
 from ..refinement import assess
+from ..verdict import standard_failures
 from . import checks
 from .nlp import MultiPhaseTranscription, transcribe
 
@@ -157,7 +158,7 @@ class MultiPhaseDirect:
     def _refine(self, problem, forms, t_scale, levels, log) -> MultiPhaseSolution:
         o = self.options
         cert, ropt = o.certificate, o.refinement
-        stop = ""
+        stop, verified, retries = "", None, ropt.resim_retries
         for _ in range(ropt.max_refinements + 1):
             key, tr, res, meshes = levels[-1]
             if not res.success:
@@ -170,7 +171,16 @@ class MultiPhaseDirect:
             total = sum(v.mesh.intervals for v in tr.views.values())
             if (len(levels) >= 2 and total >= ropt.min_intervals and change < ropt.objective_tol
                     and all(a.converged(ropt.tol) for a in found.values())):
-                break
+                verified = checks.verify(problem, levels, self.method, o, stop)
+                if not retries or not resim_failed(verified, o):
+                    break
+                # The estimate is met but the re-simulation through the links disagrees:
+                # local errors add up (a long coast amplifies an early phase's), as in the
+                # single-phase refinement: go on against a tenfold tighter estimate.
+                retries -= 1
+                ropt = dataclasses.replace(ropt, tol=ropt.tol / 10.0)
+                found = {n: assess(v, res, ropt, cert) for n, v in tr.views.items()}
+                verified = None
             if any(a.next_mesh is None for a in found.values()):
                 stop = ("the next mesh would exceed the node guard (DirectOptions.refinement "
                         "max_nodes)")
@@ -185,11 +195,19 @@ class MultiPhaseDirect:
                                       "refine", previous=(tr, res) if accurate else None))
         else:
             stop = f"{ropt.max_refinements} refinements were not enough"
-        sol = checks.verify(problem, levels, self.method, o, stop)
+        sol = (verified if verified is not None and not stop
+               else checks.verify(problem, levels, self.method, o, stop))
         sol.info[NLP_POINTS] = {k: (r.w, r.lam_w, r.lam_g) for k, _t, r, _m in levels
                                 if k is not None and r.success}
         sol.info[NLP_MESHES] = [m for _k, _t, _r, m in levels]
         return sol
+
+
+def resim_failed(sol: MultiPhaseSolution, o: DirectOptions) -> bool:
+    """Whether ``sol`` fails a re-simulation check (and only then is a tighter mesh the
+    remedy)."""
+    return any(f.check.startswith("resim")
+               for f in standard_failures(sol.checks, o.tolerances))
 
 
 def first_meshes(forms, o: DirectOptions, intervals: int | None = None
