@@ -351,3 +351,29 @@ def test_a_fixed_jump_drops_mass_and_keeps_the_costate():
     assert abs(jump_v) < 1e-8 and junction["costate_jump"] < 1e-6
     assert abs(jump_m - sol.phases["stage1"].constraint_multipliers["m"]) < 1e-8
     assert abs(jump_m) > 0.1
+
+
+def test_a_singular_arc_in_a_phase_is_smoothed_on_tens_of_intervals():
+    """The Goddard rocket as a one-phase multi-phase problem: its singular arc found and
+    smoothed in the phase as in the single-phase solver (sstopt.solvers.singular_mesh), the
+    COPS 3.0 optimum on tens of intervals, the smoothing costing nothing measurable."""
+    from sstopt.problem.library.singular import GODDARD_ROCKET_OPTIMUM, goddard_rocket_problem
+
+    single = goddard_rocket_problem()
+    only = Phase(name="only", state_names=single.state_names,
+                 control_names=single.control_names, dynamics=single.dynamics,
+                 numeric_dynamics=single.numeric_dynamics, x0=single.x0, t0=0.0,
+                 final_equalities=single.final_equalities, x_lower=single.x_lower,
+                 x_upper=single.x_upper, u_lower=single.u_lower, u_upper=single.u_upper,
+                 x_scale=single.x_scale, u_scale=single.u_scale,
+                 duration_lower=single.tf_lower, duration_upper=single.tf_upper,
+                 duration_guess=single.tf_guess, initial_guess=single.initial_guess)
+    sol = sstopt.solve(MultiPhaseProblem(name="goddard", phases=(only,),
+                                         objective=lambda e, p: -e["only"].xf[0]))
+    assert sol.success, sol.message
+    assert -sol.objective == pytest.approx(GODDARD_ROCKET_OPTIMUM, abs=1e-6)
+    assert sol.info["phase_meshes"]["only"] <= 100
+    sm = sol.checks["singular_smoothing"]
+    assert sm["penalty"] < 1e-8
+    (i, ta, tb), = sm["phases"]["only"]["arcs"]
+    assert i == 0 and 0.018 < ta < 0.026 and 0.07 < tb < 0.08

@@ -215,9 +215,8 @@ class Transcription:
             # IPOPT: an interrupt, not a solver outcome (sstopt.interrupt)
             raise KeyboardInterrupt("IPOPT was interrupted")
         w = np.asarray(out["x"]).ravel()
-        terms = self.stats.get("singular_terms")      # (a multi-phase NLP has none)
-        pen = (0.0 if terms is None
-               else singular_mesh.penalty(w, terms, self.mesh.singular_weight))
+        pen = float(sum(singular_mesh.penalty(w, terms, weight)
+                        for terms, weight in self.stats.get("singular_penalties", ())))
         return NLPResult(
             success=st["return_status"] in IPOPT_SUCCESS,
             return_status=st["return_status"],
@@ -426,7 +425,8 @@ def _build(pr: OptimalControlProblem, mesh: RadauMesh, *, tol: float, max_iter: 
     return Transcription(
         problem=pr, mesh=mesh, layout=lay, n_w=lay.n_w, n_g=int(g.shape[0]), build_s=0.0,
         stats={"terminal_gradient": terminal, "compile": compile_info, "ipopt_options": opts,
-               "oracle": oracle, "singular_terms": terms},
+               "oracle": oracle,
+               "singular_penalties": [] if terms is None else [(terms, mesh.singular_weight)]},
         g_boundary=g_boundary,
     )
 

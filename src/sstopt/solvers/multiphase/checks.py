@@ -50,7 +50,7 @@ from ..direct_checks import solution as phase_solution
 from ..options import CertificateOptions
 from ..radau import radau_points
 from ..refinement import arc_control, assess
-from ..verdict import standard_failures, verdict
+from ..verdict import Failure, standard_failures, verdict
 
 #: A duration within this fraction (or 1e-12 s) of a bound is on it.
 ON_BOUND = 1e-6
@@ -65,7 +65,7 @@ def verify(problem: MultiPhaseProblem, levels, method: str, o, stop: str = ""
     """The solution of the last level with every check, its status and message."""
     key, tr, res, _m = levels[-1]
     cert, ropt = o.certificate, o.refinement
-    found = {n: assess(v, res, ropt, cert) for n, v in tr.views.items()}
+    found = {n: assess(v, res, ropt, cert, smooth_singular=True) for n, v in tr.views.items()}
     t0 = tr.t0(res.w)
     phases: dict[str, PhaseSolution] = {}
     for n, a in found.items():
@@ -103,7 +103,8 @@ def verify(problem: MultiPhaseProblem, levels, method: str, o, stop: str = ""
     tol = o.tolerances
     mp = sol.checks["minimum_principle"]
     intervals = ", ".join(f"{n} {v.mesh.intervals}" for n, v in tr.views.items())
-    v = verdict(standard_failures(sol.checks, tol), success=(
+    v = verdict(standard_failures(sol.checks, tol) + smoothing_failures(tr, res, sol, ropt),
+                success=(
         f"Optimal: IPOPT converged on one NLP of {len(phases)} phases (intervals: "
         f"{intervals}; degree {o.degree}); estimated mesh error {worst_error:.1e}, mesh "
         f"change {change:.1e}, re-simulation through the links "
@@ -117,6 +118,32 @@ def verify(problem: MultiPhaseProblem, levels, method: str, o, stop: str = ""
                         f"the optimum does not fly it (raise duration_lower if it must be "
                         f"flown).")
     return sol
+
+
+def smoothing_failures(tr, res, sol: MultiPhaseSolution, ropt) -> list[Failure]:
+    """``checks["singular_smoothing"]`` of a level whose phases have smoothed singular arcs
+    (``{phase: {"arcs": [[control, t_start, t_end]], "weight"}}`` on the problem's clock,
+    and ``"penalty"``, the NLP's whole smoothing term), and a failure when that penalty,
+    which bounds what the smoothing costs the objective to first order
+    (:mod:`sstopt.solvers.singular_mesh`), exceeds ``refinement.objective_tol``."""
+    marked = {n: v.mesh for n, v in tr.views.items() if v.mesh.singular}
+    if not marked:
+        return []
+    pen = float(res.penalty)
+    t0 = tr.t0(res.w)
+    out: dict[str, Any] = {}
+    for n, mesh in marked.items():
+        ph = sol.phases[n]
+        b = t0[n] + mesh.breakpoints * ph.duration
+        out[n] = {"arcs": [[i, float(b[ka]), float(b[kb])] for i, ka, kb in mesh.singular],
+                  "weight": float(mesh.singular_weight)}
+    sol.checks["singular_smoothing"] = {"phases": out, "penalty": pen}
+    if pen <= ropt.objective_tol:
+        return []
+    return [Failure("singular_smoothing",
+                    f"the smoothing of the singular arcs adds {pen:.1e} to the objective, "
+                    f"above refinement.objective_tol ({ropt.objective_tol:.0e})",
+                    "raise refinement.max_refinements (each level lowers its weight)")]
 
 
 def _assemble(problem, phases, method, res) -> MultiPhaseSolution:

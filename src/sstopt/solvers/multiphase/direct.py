@@ -165,7 +165,7 @@ class MultiPhaseDirect:
                 stop = (f"IPOPT stopped with {res.return_status} on "
                         f"{_intervals(tr)} intervals")
                 break
-            found = {n: assess(v, res, ropt, cert) for n, v in tr.views.items()}
+            found = _assess(tr, res, ropt, cert)
             change = (abs(res.objective - levels[-2][2].objective) if len(levels) > 1
                       else math.inf)
             total = sum(v.mesh.intervals for v in tr.views.values())
@@ -179,7 +179,7 @@ class MultiPhaseDirect:
                 # single-phase refinement: go on against a tenfold tighter estimate.
                 retries -= 1
                 ropt = dataclasses.replace(ropt, tol=ropt.tol / 10.0)
-                found = {n: assess(v, res, ropt, cert) for n, v in tr.views.items()}
+                found = _assess(tr, res, ropt, cert)
                 verified = None
             if any(a.next_mesh is None for a in found.values()):
                 stop = ("the next mesh would exceed the node guard (DirectOptions.refinement "
@@ -201,6 +201,12 @@ class MultiPhaseDirect:
                                 if k is not None and r.success}
         sol.info[NLP_MESHES] = [m for _k, _t, _r, m in levels]
         return sol
+
+
+def _assess(tr: MultiPhaseTranscription, res, ropt, cert) -> dict:
+    """Every phase of a solved level assessed, its singular arcs smoothed on the next mesh
+    (the NLP carries each phase's smoothing: :mod:`sstopt.solvers.singular_mesh`)."""
+    return {n: assess(v, res, ropt, cert, smooth_singular=True) for n, v in tr.views.items()}
 
 
 def resim_failed(sol: MultiPhaseSolution, o: DirectOptions) -> bool:

@@ -30,7 +30,7 @@ import numpy as np
 
 from ...problem.ocp import InitialGuess, OptimalControlProblem
 from ...problem.phases import Ends, MultiPhaseProblem
-from .. import compiled
+from .. import compiled, singular_mesh
 from ..collocation import Transcription, _ipopt_options
 from ..interpolate import PrimalDualPoint, interpolate
 from ..layout import PhaseLayout, phase_block
@@ -311,6 +311,15 @@ def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph
     for b in blocks.values():
         if b.lagrange is not None:
             J = J + b.lagrange
+    # the smoothing of each phase's singular arcs (taken off the reported objective)
+    penalties = []
+    for n in order:
+        m = meshes[n]
+        if m.singular:
+            span = np.asarray(forms[n].u_upper, float) - np.asarray(forms[n].u_lower, float)
+            terms = singular_mesh.penalty_terms(m, layouts[n].idx_u, forms[n].u_scale, span)
+            J = J + singular_mesh.penalty(w, terms, m.singular_weight)
+            penalties.append((terms, m.singular_weight))
     knots = [r for n in order for r in blocks[n].knot_rows]
     g = ca.vertcat(*rows, g_ends, *knots)
     oracle = ca.Function("nlp", [w, p], [J, g], ["x", "p"], ["f", "g"])
@@ -332,7 +341,8 @@ def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph
     G_w = problem.cost(ends, p) + ca.dot(lam_e, g_ends)
     terminal = ca.Function("terminal", [w, p, lam_e], [ca.gradient(G_w, w)])
     stats = {"compile": info, "ipopt_options": opts, "oracle": oracle,
-             "endpoint_gradient": endpoint_gradient, "terminal_gradient": terminal}
+             "endpoint_gradient": endpoint_gradient, "terminal_gradient": terminal,
+             "singular_penalties": penalties}
     n_g = int(g.shape[0])
     views = {n: Transcription(problem=forms[n], mesh=meshes[n], layout=layouts[n], n_w=n_w,
                               n_g=n_g, build_s=0.0, stats=stats, g_boundary=g_end)
