@@ -32,7 +32,7 @@ def test_the_new_keys_are_documented_with_the_seed_defaults():
     ("mission.heat_rate_max_BTU_ft2_s=1", "below the heating rate at the initial condition"),
     ("mission.heat_rate_max_BTU_ft2_s=2000", "below the heating rate at the final condition"),
     ("mission.load_factor_max_g=-1", "load_factor_max_g"),
-    ('atmosphere.model="us1976"\0mission.hf_ft=2e6', "outside the altitudes"),
+    ('atmosphere.model="us1976"\0mission.h0_ft=-30000', "outside the altitudes"),
 ])
 def test_bad_model_keys_are_refused_in_one_line(override, match):
     with pytest.raises(ConfigError, match=match) as exc:
