@@ -218,10 +218,11 @@ def _gone(pid: int) -> bool:
 
 def test_the_compiler_stops_when_the_last_process_that_asked_has_gone(cache):
     """Two owners of one job: the first exits (the compile goes on), the second exits (it stops)."""
-    mark = cache / "cc.pid"
+    mark, child = cache / "cc.pid", cache / "cc1.pid"
     cc = cache / "slowcc"
+    # a driver that runs its work in a child, as cc runs cc1, as and ld
     cc.write_text(f"#!/bin/sh\nif [ \"$1\" = --version ]; then echo 'slowcc 1'; exit 0; fi\n"
-                  f"echo $$ > {mark}\nexec sleep 120\n")
+                  f"sleep 120 &\necho $! > {child}\necho $$ > {mark}\nwait\n")
     cc.chmod(0o755)
     env = {**os.environ, "SSTOPT_CACHE_DIR": str(cache), "SSTOPT_CC": str(cc)}
     (cache / "compiling.lock").touch()           # the owners then start no worker themselves
@@ -234,21 +235,24 @@ def test_the_compiler_stops_when_the_last_process_that_asked_has_gone(cache):
         worker = subprocess.Popen([sys.executable, "-c", "from sstopt.solvers import compiled; "
                                    "compiled._drain_queue()"], env=env)
         assert _wait_for(lambda: mark.exists() and mark.read_text().strip(), 120)
-        cc_pid = int(mark.read_text())
+        cc_pid, cc1_pid = int(mark.read_text()), int(child.read_text())
         owners[0].stdin.close()
         owners[0].wait(timeout=60)
         time.sleep(3 * compiled.OWNER_POLL_S + 0.5)
         assert worker.poll() is None and not _gone(cc_pid)      # the other owner still waits
+        assert not _gone(cc1_pid)
         owners[1].stdin.close()
         owners[1].wait(timeout=60)
         assert worker.wait(timeout=30) == 0
         assert _wait_for(lambda: _gone(cc_pid), 10)
+        assert _wait_for(lambda: _gone(cc1_pid), 10)            # and its child with it
         assert not list(cache.glob("queue/*")), list(cache.glob("queue/*"))
         assert not list(cache.glob("nlp/*.so")) and not list(cache.glob("nlp/*.failed"))
         assert not (cache / "compiling.lock").exists()
     finally:
         for p in owners:
             p.kill()
-        if mark.exists() and mark.read_text().strip():
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(int(mark.read_text()), 9)
+        for f in (mark, child):
+            if f.exists() and f.read_text().strip():
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(int(f.read_text()), 9)

@@ -50,6 +50,7 @@ import hashlib
 import json
 import os
 import shutil
+import signal
 import sys
 import tempfile
 import time
@@ -300,8 +301,10 @@ def run_compiler(cmd: list[str], alive: Callable[[], bool] | None = None,
     if alive is None:
         subprocess.run(cmd, check=True, capture_output=True, timeout=timeout)
         return
+    # its own process group: the driver's children (cc1, as, ld) are stopped with it (killing
+    # the driver alone left cc1 compiling, orphaned, after its owners had gone)
     proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                            stderr=subprocess.DEVNULL, start_new_session=True)
     t_end = time.monotonic() + timeout
     try:
         while proc.poll() is None:
@@ -312,7 +315,10 @@ def run_compiler(cmd: list[str], alive: Callable[[], bool] | None = None,
             time.sleep(OWNER_POLL_S)
     finally:
         if proc.poll() is None:
-            proc.kill()
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                proc.kill()
             proc.wait()
     if proc.returncode:
         raise subprocess.CalledProcessError(proc.returncode, cmd)
