@@ -37,7 +37,8 @@ def _setup(steps: int = 16):
 def _evaluate(setup):
     z = np.array([-0.3, -0.1, 0.05, 1.0])[:setup.layout.n_z]
     r, J, JL = setup.residual_jacobian(z)
-    return r, J, JL, setup.residual(z), setup.trajectory(z)["x"]
+    # the residual elsewhere: at z it is the kept answer of the Jacobian call
+    return r, J, JL, setup.residual(z + 1e-3), setup.trajectory(z)["x"]
 
 
 def test_compiled_functions_give_the_symbolic_numbers(cache, monkeypatch):
@@ -119,3 +120,29 @@ def test_compiled_indirect_solve_matches_the_analytic_time(cache, monkeypatch):
     s = solve_indirect(pr, options=IndirectOptions(steps=100))
     assert s.status == "optimal", s.message
     assert abs(s.tf - pr.meta["analytic_tf"]) < 1e-8
+
+
+def test_a_repeated_point_is_answered_from_the_last_call(cache, monkeypatch):
+    """The last Jacobian call is kept: the same z and inputs again integrate nothing."""
+    monkeypatch.setenv("SSTOPT_COMPILE", "off")
+    setup = _setup()
+    sh = setup.shooter
+    z = np.array([-0.3, -0.1, 0.05, 1.0])[:setup.layout.n_z]
+    first = setup.residual_jacobian(z)
+    calls = []
+    for name in ("r", "rJ"):
+        fn = sh._function(name)
+        sh._functions[name] = lambda *a, _f=fn, _n=name: calls.append(_n) or _f(*a)
+    again = setup.residual_jacobian(z.copy())
+    np.testing.assert_array_equal(setup.residual(z), first[0])
+    assert calls == []
+    for a, b in zip(again, first, strict=True):
+        np.testing.assert_array_equal(a, b)
+    again[1][:] = 0.0                       # a caller's change does not reach the kept one
+    np.testing.assert_array_equal(setup.residual_jacobian(z)[1], first[1])
+    # another point, or the same point with another input, is evaluated
+    setup.residual_jacobian(z + 1e-6)
+    moved = setup.with_inputs(L=setup.L_given * 1.01) if not setup.layout.L_free else \
+        setup.with_inputs(x0=np.asarray(setup.arg("x0")) + 1e-6)
+    moved.residual(z)
+    assert calls == ["rJ", "r"]

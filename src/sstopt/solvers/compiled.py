@@ -26,7 +26,9 @@ Modes (``SSTOPT_COMPILE`` or the ``mode`` argument)
     than :data:`COMPILE_MAX_BYTES` is queued and compiled by one background
     process at a time (the solve in hand uses the symbolic functions).
     ``"sync"``: a miss is compiled before the solve, whatever its size (for
-    tests and benchmarks).
+    tests and benchmarks).  ``"fill"``: what "async" would queue is compiled
+    before the solve instead (the cache that a user's runs build in the
+    background, filled at once: the "warm" state of the benchmarks).
 
 The background compiler
     It runs at the idle scheduling class (:func:`lower_priority`: it gets a
@@ -71,7 +73,7 @@ FORMAT = "1"
 CFLAGS = ("-O1", "-fPIC", "-shared")
 
 #: Modes accepted by :func:`nlpsol` and ``SSTOPT_COMPILE``.
-MODES = ("off", "cached", "async", "sync")
+MODES = ("off", "cached", "async", "sync", "fill")
 
 #: A background compile lock older than this is taken as left by a dead process, s.
 STALE_LOCK_S = 900.0
@@ -221,7 +223,8 @@ def prepare(oracle: ca.Function, *, mode: str | None = None) -> dict:
     info["key"] = key
     info["size"] = len(serialized)
     so = object_path(key)
-    if not so.exists() and mode == "sync":
+    small = len(serialized) <= COMPILE_MAX_BYTES
+    if not so.exists() and (mode == "sync" or (mode == "fill" and small)):
         import subprocess  # noqa: PLC0415  (only to run the compiler: not on a solve's path)
 
         t0 = time.perf_counter()
@@ -232,7 +235,7 @@ def prepare(oracle: ca.Function, *, mode: str | None = None) -> dict:
         info["compile_s"] = time.perf_counter() - t0
     if so.exists():
         info["compiled"] = True
-    elif mode == "async" and len(serialized) > COMPILE_MAX_BYTES:
+    elif mode in ("async", "fill") and not small:
         info["reason"] = (f"not compiled: {len(serialized)} characters of graph exceed "
                           f"{COMPILE_MAX_BYTES} (compiling would not pay)")
     elif mode == "async" and not so.with_suffix(".failed").exists():

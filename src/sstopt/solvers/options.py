@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 #: Accepted values of ``DirectOptions.graph`` and ``DirectOptions.compile_mode``.
 GRAPHS = ("MX", "SX")
-COMPILE_MODES = (None, "off", "cached", "async", "sync")
+COMPILE_MODES = (None, "off", "cached", "async", "sync", "fill")
 
 
 def _check(obj, positive=(), at_least_one=(), non_negative=()) -> None:

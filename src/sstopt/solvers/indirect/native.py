@@ -25,8 +25,8 @@ Modes
     "off" (symbolic only), "cached" (use objects, never compile), "async"
     (default: a miss queues the serialized function and a detached, niced
     worker generates its C and compiles it for the next run; this run stays
-    symbolic), "sync" (a miss is compiled before use, for benchmarks
-    and tests).  Each function has its own object, compiled when first used
+    symbolic), "sync" and "fill" (a miss is compiled before use, for
+    benchmarks and tests).  Each function has its own object, compiled when first used
     (the step-halving check's shooter needs only ``r``).  Without a C
     compiler everything stays symbolic.  Objects live in
     ``<cache_dir>/shoot/``; deleting them is always safe.
@@ -106,11 +106,12 @@ def lookup(name: str, material: str, build, *, key: str | None = None,
     info["shooter_key"] = key = key or shooter_key(material, cc_id)
     okey = object_key(key, name)
     so = _root() / f"{okey}.so"
-    if not so.exists() and mode in ("async", "sync") and not so.with_suffix(".failed").exists():
+    if (not so.exists() and mode in ("async", "sync", "fill")
+            and not so.with_suffix(".failed").exists()):
         import subprocess  # noqa: PLC0415  (only to run the compiler: not on a solve's path)
 
         try:
-            if mode == "sync":
+            if mode in ("sync", "fill"):      # "fill": what "async" queues (all of them)
                 t0 = time.perf_counter()
                 compile_sync(okey, build(name))
                 info["compile_s"] = time.perf_counter() - t0

@@ -61,6 +61,13 @@ INPUT_NAMES: tuple[str, ...] = ("p", "x0", "target", "L", "lo", "hi", "a_guess",
 # ----------------------------------------------------------------------
 # Layout of the shooting problem
 # ----------------------------------------------------------------------
+#: Options of the SX step functions (and of their derivatives): common subexpressions
+#: merged, the same operations on the same operands, so the same numbers.  The baseline's
+#: RK4 step: 2,637 -> 1,890 instructions, its 7-direction forward derivative (the
+#: Jacobian's) 31,306 -> 23,583; CasADi's virtual machine runs them in proportion.
+SX_OPTIONS: dict[str, Any] = {"cse": True, "der_options": {"cse": True}}
+
+
 @dataclass(frozen=True)
 class ShootingLayout:
     """Structure of one shooting problem (what is known, free and unknown).
@@ -202,6 +209,8 @@ class Shooter:
         #: How each function runs: ``{name: info}`` with ``compiled`` (machine code
         #: from the disk cache of :mod:`.native`) or not, and why.
         self.native_info: dict[str, dict[str, Any]] = {}
+        #: The last :meth:`residual_jacobian` call: ``(point key, (r, J, J_L))``.
+        self._last_rj: tuple[bytes, tuple[np.ndarray, ...]] | None = None
         self._step, self._a_start, self._parts_digest = _parts(canonical, layout, self)
         self.build_s = time.perf_counter() - t0
 
@@ -252,7 +261,7 @@ class Shooter:
                                lay.newton_guess, smax)
             an = least_hamiltonian(can, Yn[:nx], Yn[nx:2 * nx], p, an, b)
         return ca.Function("rk4_step", [Y, a, ds, a_ref, L, p, lo, hi, x0s],
-                           [Yn, an, ca.SX(-1.0)])
+                           [Yn, an, ca.SX(-1.0)], SX_OPTIONS)
 
     def _bang_bang_step_function(self) -> ca.Function:
         """The RK4 step of a control-affine H: the control is bang-bang, switching inside the step.
@@ -314,7 +323,7 @@ class Shooter:
         an = ca.if_else(sigma(Yn) > 0, lo, hi)
         t_sw = ca.if_else(switch, Y_mid[2 * nx], -1.0)
         return ca.Function("rk4_bang_bang_step", [Y, a, ds, a_ref, L, p, lo, hi, x0s],
-                           [Yn, an, t_sw])
+                           [Yn, an, t_sw], SX_OPTIONS)
 
     def _start_function(self) -> ca.Function:
         """The control at a segment start: Newton on ``dH/du = 0`` from a guess.
@@ -334,7 +343,8 @@ class Shooter:
         lo = ca.SX.sym("lo", nu)
         hi = ca.SX.sym("hi", nu)
         one = ca.Function("newton_control_step", [u, x, lam, p, lo, hi],
-                          [newton_control(can, x, lam, u, p, lo, hi, 1, lay.control_step_max)])
+                          [newton_control(can, x, lam, u, p, lo, hi, 1, lay.control_step_max)],
+                          SX_OPTIONS)
         xs, ls = ca.MX.sym("xs", nx), ca.MX.sym("ls", nx)
         ag, pm = ca.MX.sym("ag", nu), ca.MX.sym("p", npar)
         lom, him = ca.MX.sym("lo", nu), ca.MX.sym("hi", nu)
@@ -484,13 +494,28 @@ class Shooter:
 
     def residual(self, z: np.ndarray, args: Sequence[Any]) -> np.ndarray:
         """Scaled shooting residuals at the unknowns ``z`` (see :meth:`residual_names`)."""
+        last = self._last_rj
+        if last is not None and last[0] == _point_key(z, args):
+            return last[1][0].copy()
         return np.asarray(self._function("r")(z, *args)).ravel()
 
     def residual_jacobian(self, z: np.ndarray, args: Sequence[Any]
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Residuals, their Jacobian ``dr/dz`` and their derivative ``dr/dL`` (given ``L``)."""
+        """Residuals, their Jacobian ``dr/dz`` and their derivative ``dr/dL`` (given ``L``).
+
+        The last point's answer is kept (:func:`_point_key`: ``z`` and every input,
+        exactly): a search or a march that asks again at the point a Newton solve
+        ended on (its sensitivity, the next march's start) gets it without another
+        integration (a Jacobian costs about 18 residuals in CasADi's virtual machine).
+        """
+        key = _point_key(z, args)
+        last = self._last_rj
+        if last is not None and last[0] == key:
+            return tuple(a.copy() for a in last[1])
         r, J, JL = self._function("rJ")(z, *args)
-        return np.asarray(r).ravel(), np.asarray(J), np.asarray(JL).ravel()
+        out = (np.asarray(r).ravel(), np.asarray(J), np.asarray(JL).ravel())
+        self._last_rj = (key, out)
+        return tuple(a.copy() for a in out)
 
     # ------------------------------------------------------------------
     def unpack_trajectory(self, z: np.ndarray, args: Sequence[Any]) -> dict[str, np.ndarray]:
@@ -537,6 +562,14 @@ class Shooter:
 _SHOOTERS: dict[Any, Shooter] = {}
 _CANONICAL: dict[Any, Canonical] = {}
 _PARTS: dict[tuple, tuple[Canonical, ca.Function, ca.Function, str]] = {}
+
+
+def _point_key(z: np.ndarray, args: Sequence[Any]) -> bytes:
+    """The exact point of a shooter call: the bytes of ``z`` and of every numeric input."""
+    parts = [np.ascontiguousarray(z, float).tobytes()]
+    parts += [np.ascontiguousarray(a, float).tobytes() + bytes(str(np.shape(a)), "ascii")
+              for a in args]
+    return b"\0".join(parts)
 
 
 def _parts(can: Canonical, lay: ShootingLayout, sh: Shooter

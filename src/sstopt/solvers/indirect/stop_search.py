@@ -116,7 +116,10 @@ def _search_stage(setup: ShootingSetup, nr, s: int, C: float, tol: float, max_it
 
     Returns ``(setup, newton, C, ok, iterations, nfev)``.
     """
-    co = ContinuationOptions(first_step=1.0, max_step=1.0, steps=None)
+    # Each Newton step on C is walked in two halves first (the step control grows or
+    # halves them): the whole step, tried first, failed on the baseline's first step
+    # after 15 Newton iterations (benchmarks/README.md: the lambda_Q search).
+    co = ContinuationOptions(first_step=0.5, max_step=1.0, steps=None)
     steps = setup.layout.steps
     iters = nfev = 0
     for _ in range(max_iter):
