@@ -59,7 +59,44 @@ def output_path_problem(path: str | os.PathLike[str], kind: str = "directory") -
     text = os.fspath(path)
     if not text.strip():
         return f"is empty; allowed: the path of a {kind}"
-    p = Path(text)
+    if "\0" in text:
+        return f"contains a NUL character; allowed: the path of a {kind}"
+    too_long = _name_too_long(text)
+    if too_long:
+        return too_long
+    try:
+        return _path_problem(Path(text), kind)
+    except OSError as exc:                 # e.g. a component that cannot be looked up
+        return f"cannot be used: {exc.strerror or exc}; allowed: the path of a {kind}"
+
+
+#: Longest file name (bytes) of a path component, and of a whole path (POSIX defaults;
+#: Linux's ext4, xfs, btrfs and tmpfs all have these).
+NAME_MAX, PATH_MAX = 255, 4096
+#: What the atomic writers add to the last name for their temporary entry
+#: (``.NAME.XXXXXXXX.tmp``, ``.NAME.partial-XXXXXXXX``), bytes.
+TEMP_NAME_EXTRA = 24
+
+
+def _name_too_long(text: str) -> str | None:
+    """Why ``text`` is too long a path for this system (see :data:`NAME_MAX`), or None."""
+    try:
+        raw = os.fsencode(text)
+    except UnicodeError:
+        return "cannot be encoded as a file name; allowed: the path of a file or directory"
+    if len(os.fsencode(os.path.abspath(text))) >= PATH_MAX:
+        return f"is longer than {PATH_MAX - 1} bytes; allowed: a shorter path"
+    parts = [q for q in raw.split(b"/") if q]
+    for i, part in enumerate(parts):
+        limit = NAME_MAX - (TEMP_NAME_EXTRA if i == len(parts) - 1 else 0)
+        if len(part) > limit:
+            return (f"has a name of {len(part)} bytes; allowed: at most {limit} bytes per "
+                    f"name")
+    return None
+
+
+def _path_problem(p: Path, kind: str) -> str | None:
+    """:func:`output_path_problem` of a path whose text is usable."""
     if kind == "file":
         if p.is_dir():
             return "is a directory; give a file name"
