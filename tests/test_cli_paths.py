@@ -100,3 +100,56 @@ def test_probe_leaves_nothing_behind(tmp_path, capsys):
     assert main(["solve", "--out", str(tmp_path / "o"), "--set", "vehicle.W0_lb=1e-300"]) == 2
     _one_line(capsys)
     assert list(tmp_path.iterdir()) == []
+
+
+#: Every command that writes, with ``{p}`` where its output path goes, and that path's kind.
+WRITERS = [
+    (["solve", "--out", "{p}"], "directory"),
+    (["size", SIZE, "--out", "{p}"], "directory"),
+    (["reproduce", "--out", "{p}"], "directory"),
+    (["figures", "--out", "{p}"], "directory"),
+    (["tabulate", "--out", "{p}"], "directory"),
+    (["sweep", "run", SWEEP, "--db", "{p}"], "file"),
+    (["sweep", "export", "{db}", "--out", "{p}"], "file"),
+    (["sweep", "export", "{db}", "--out", "{p}", "--format", "csv"], "file"),
+    (["sweep", "plot", "{db}", *PLOT, "--out", "{p}"], "file"),
+]
+
+#: Unusable paths by class: (class, path with {d} for the test's folder, what the line says).
+UNUSABLE = [
+    ("proc", "/proc/x", "nothing can be created in '/proc'"),
+    ("sys", "/sys/x", "nothing can be created in '/sys'"),
+    ("wrong kind", None, None),            # a directory for a file, a file for a directory
+    ("name too long", "{d}/" + "n" * 300, "bytes per name"),
+    ("path too long", "{d}/" + "/".join(["d" * 200] * 25), "longer than 4095 bytes"),
+    ("NUL", "{d}/a\0b", "NUL character"),
+]
+
+
+@pytest.mark.parametrize(("argv", "kind"), WRITERS,
+                         ids=[" ".join(a[:2]) + ("-csv" if "csv" in a else "")
+                              for a, _ in WRITERS])
+@pytest.mark.parametrize(("what", "path", "said"), UNUSABLE, ids=[u[0] for u in UNUSABLE])
+def test_every_writer_refuses_every_unusable_path(argv, kind, what, path, said, tmp_path,
+                                                  capsys):
+    """/proc, /sys, the wrong kind of entry, too long a name or path, a NUL: one line
+    naming the path's problem, exit 2, nothing written."""
+    (tmp_path / "a.db").write_bytes(b"")
+    suffix = ("" if kind == "directory" else ".csv" if "csv" in argv else ".png"
+              if "plot" in argv else ".parquet" if "export" in argv else ".sqlite")
+    if path is None:
+        if kind == "file":
+            (tmp_path / f"adir{suffix}").mkdir()
+            path, said = str(tmp_path / f"adir{suffix}"), "is a directory"
+        else:
+            (tmp_path / "afile").write_text("x")
+            path, said = str(tmp_path / "afile"), "exists and is not a directory"
+    else:
+        path = path.format(d=tmp_path) + suffix
+    before = sorted(p.name for p in tmp_path.iterdir())
+    rc = main([a.format(p=path, db=tmp_path / "a.db") for a in argv])
+    line = _one_line(capsys)
+    assert rc == 2, line
+    assert said in line, line
+    assert "Traceback" not in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == before

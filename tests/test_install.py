@@ -35,6 +35,7 @@ import shutil
 import subprocess
 import sys
 import textwrap
+import time
 import tomllib
 import warnings
 from pathlib import Path
@@ -94,21 +95,24 @@ def documented_commands() -> list[str]:
 
 
 def _tokens(synopsis: str) -> list:
-    """Words and optional groups: ``"w"`` or ``("opt", [[words of alternative], ...])``."""
+    """Words and groups: ``"w"``, an optional group ``("opt", [[words of alternative], ...])``
+    (``[a | b c]``) or a required choice ``("req", [...])`` (``(a | b c)``)."""
     out: list = []
     rest = synopsis
     while rest:
         rest = rest.lstrip()
         if not rest:
             break
-        if rest[0] == "[":
+        if rest[0] in "[(":
             depth, i = 0, 0
-            for i, ch in enumerate(rest):
-                depth += {"[": 1, "]": -1}.get(ch, 0)
+            while True:
+                depth += {"[": 1, "]": -1, "(": 1, ")": -1}.get(rest[i], 0)
                 if depth == 0:
                     break
+                i += 1
             inner = rest[1:i]
-            out.append(("opt", [alt.split() for alt in inner.split(" | ")]))
+            kind = "opt" if rest[0] == "[" else "req"
+            out.append((kind, [alt.split() for alt in inner.split(" | ")]))
             rest = rest[i + 1:]
         else:
             word, _, rest = rest.partition(" ")
@@ -133,20 +137,21 @@ def invocations(synopsis: str) -> list[list[str]]:
     then that, once per further alternative of a group or of an ``a|b`` word.
     """
     toks = _tokens(synopsis)[1:]
-    required = [t for t in toks if isinstance(t, str)]
     groups = [t[1] for t in toks if not isinstance(t, str)]
     out: list[list[str]] = []
 
-    def full(choice: dict[int, list[str]]) -> list[str]:
+    def full(choice: dict[int, list[str]], optional: bool = True) -> list[str]:
         words, g = [], 0
         for t in toks:
             if isinstance(t, str):
                 words.append(t)
             else:
-                words.extend(choice.get(g, t[1][0]))
+                if optional or t[0] == "req":
+                    words.extend(choice.get(g, t[1][0]))
                 g += 1
         return words
 
+    required = full({}, optional=False)     # a required choice: its first alternative
     for variant in _words_variants(required):
         out.append(variant)
     if groups:
@@ -193,6 +198,7 @@ class Concrete:
             ("--set", "..."): "mission.q_max_psf=3000",
             ("--at", "KEY=VALUE"): "mission.machf=25.0",
             ("--jobs", "N"): "2",
+            ("--switch-trade-points", "M,..."): "22",
             ("--workers", "N"): "2",
             ("--scheduler", "ADDR"): "tcp://127.0.0.1:1",
             ("--scheduler", "tcp://HOST:PORT"): "tcp://127.0.0.1:1",
@@ -366,9 +372,11 @@ def test_every_documented_command_runs_after_the_default_install(tmp_path):
     (work / "runs").mkdir()
     failures = []
     for line, argv, redirect in runs:
+        start = time.perf_counter()
         run = subprocess.run([str(sstopt), *argv], env=env, cwd=work, capture_output=True,
                              text=True, timeout=1800)
         where = f"{line!r} as {shlex.join(argv)}"
+        print(f"{time.perf_counter() - start:7.1f} s  exit {run.returncode}  {where}")
         extra = NEEDS_EXTRA.get(_command_of(argv))
         lines = run.stderr.strip().splitlines()
         if "Traceback" in run.stderr + run.stdout:

@@ -1,4 +1,4 @@
-"""``sstopt size [SPEC.toml | --config X] [--set K=V] [--json] [--out DIR] [--quiet]``.
+"""``sstopt size (SPEC.toml | --config X) [--set K=V] [--json] [--out DIR] [--quiet]``.
 
 Maximise the payload (in orbit, for the to-orbit mission) over design keys.
 
