@@ -117,7 +117,7 @@ class Solution:
     def __repr__(self) -> str:
         """One line: problem, method, status, objective, final time and sizes (no arrays)."""
         tf = f"{self.tf:.6g}" if self.t.size else "none"
-        return (f"Solution({self.problem.name!r}, method={self.method!r}, "
+        return (f"{type(self).__name__}({self.problem.name!r}, method={self.method!r}, "
                 f"status={str(self.status)!r}, objective={self.objective:.10g}, tf={tf}, "
                 f"points={self.t.size}, states={self.x.shape[0]}, "
                 f"controls={self.u.shape[0]})")

@@ -82,7 +82,7 @@ class PhaseSolution(Solution):
         return checks
 
 
-@dataclass
+@dataclass(repr=False)        # Solution's one-line repr, not a field-by-field dump
 class MultiPhaseSolution(Solution):
     """The solution of a :class:`~sstopt.problem.phases.MultiPhaseProblem`.
 

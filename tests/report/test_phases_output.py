@@ -39,6 +39,12 @@ def test_summary_and_json_list_the_phases(solved, tmp_path):
     assert back["phases"][1]["initial"]["m"] == pytest.approx(s2["initial"]["m"], rel=1e-15)
 
 
+def test_repr_is_one_concise_line(solved):
+    text = repr(solved)
+    assert "\n" not in text and len(text) < 200, text
+    assert text.startswith("MultiPhaseSolution(") and "status='optimal'" in text
+
+
 def test_csv_per_phase_and_whole(solved, tmp_path):
     paths = write_phases_csv(solved, tmp_path, stem="burn")
     assert [p.name for p in paths] == ["burn.csv", "burn_stage1.csv", "burn_stage2.csv"]
