@@ -159,9 +159,39 @@ def test_time_labels_inside_the_axes_and_off_the_paths(captured, baseline_soluti
             assert not any(box.overlaps(b) for _, b in time_labels), text
 
 
+def _labels_read_as_their_own(fig) -> None:
+    """Every time label is nearer to its own mark than to any other mark of its series."""
+    import numpy as np
+    from matplotlib.text import Annotation
+
+    from sstopt.report.labels import _box_distance
+
+    ax = fig.axes[0]
+    renderer = fig.canvas.get_renderer()
+    marks = [ln for ln in ax.get_lines() if ln.get_linestyle() in ("None", "none")
+             and ln.get_marker() not in (None, "None", "none", "")]
+    assert marks
+    for ann in (t for t in ax.texts if isinstance(t, Annotation)):
+        own = ax.transData.transform(np.asarray(ann.xy, float)[None, :])
+        box = ann.get_window_extent(renderer)
+        for ln in marks:
+            pts = ax.transData.transform(np.column_stack([ln.get_xdata(), ln.get_ydata()]))
+            if not np.any(np.all(np.isclose(pts, own, atol=0.5), axis=1)):
+                continue                                # another series
+            others = pts[~np.all(np.isclose(pts, own, atol=0.5), axis=1)]
+            d_own = _box_distance(box, own)[0]
+            assert np.min(_box_distance(box, others)) > d_own, ann.get_text()
+
+
 def test_q_limited_case_names_and_draws_its_limit(captured, tmp_path):
     from sstopt.solvers import solve
 
+    sol = solve(load_case("high-ld", ["mission.q_max_psf=3000"]), method="direct")
+    trajectory.fig10_altitude_mach(sol, tmp_path / "10.png")
+    trajectory.fig11_altitude_range(sol, tmp_path / "11.png")
+    for fig in captured:            # "t = 0 s" and "t = 50 s" a few pixels apart here
+        _labels_read_as_their_own(fig)
+    captured.clear()
     sol = solve(load_case("baseline", ["mission.q_max_psf=3000"]), method="direct")
     assert trajectory.default_label(sol) == "baseline, q <= 3000 psf"
     trajectory.fig07_velocity_q(sol, tmp_path / "7.png")
@@ -179,7 +209,11 @@ def test_fig06_prints_an_inactive_multiplier_as_zero(captured, baseline_solution
                                                      heat_limited_solution, tmp_path):
     adjoints.fig06_adjoints({"u": baseline_solution, "c": heat_limited_solution},
                             tmp_path / "6.png")
-    entries = [t.get_text() for t in captured[0].axes[0].get_legend().get_texts()]
+    fig = captured[0]
+    entries = [t.get_text() for t in fig.legends[0].get_texts()]
+    # below the panels, covering no curve
+    box = fig.legends[0].get_window_extent(fig.canvas.get_renderer())
+    assert not any(box.overlaps(ax.bbox) for ax in fig.axes)
     assert entries[0].endswith("= 0 (no heat-load limit)")
     value = float(entries[1].rsplit("= ", 1)[1])
     assert value > 1e-8                      # the active limit's multiplier, printed as such

@@ -112,7 +112,8 @@ def fig06_adjoints(solutions: Solution | Mapping[str, Solution],
         ax.grid(True, alpha=0.3)
     for ax in axes[2:]:
         ax.set_xlabel("time (s)")
-    axes[0].legend(fontsize=7, loc="best")
+    # below the panels: inside one it covers a curve's start (the adjoints start apart)
+    fig.legend(*axes[0].get_legend_handles_labels(), fontsize=7, loc="outside lower center")
     fig.suptitle("Fig. 6. Adjoint time histories (seed's non-dimensional scaling, "
                  r"$\lambda = \partial J/\partial x$, $J = -W(t_f)/W_0$)", fontsize=9)
     return save_figure(fig, path)

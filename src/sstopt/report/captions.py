@@ -88,8 +88,9 @@ def trajectory_captions(solutions: Mapping[str, Solution]) -> dict[str, str]:
              f"to positive) and the lift falling afterwards, as the speed makes the "
              f"centrifugal relief carry more of the weight.",
         f10: f"Altitude h - h0 against Mach number, {who}, over lines of constant energy "
-             f"height E (grey, labels in units of 1e6 ft), dynamic pressure q (dashed, psf) and "
-             f"stagnation heating rate (dotted, BTU/ft^2/s); the marks on the paths are "
+             f"height E (grey, labels in ft: 3e6 is 3,000,000 ft), dynamic pressure q "
+             f"(dashed, psf) and stagnation heating rate (dotted, BTU/ft^2/s); the marks on "
+             f"the paths are "
              f"equal steps of time.  Read which dynamic pressures and heating rates each path "
              f"flies through and how quickly it crosses the energy lines. {alt}{lim}",
         f11: f"Altitude h - h0 against ground range, {who}, with marks at equal steps of time; "

@@ -7,8 +7,8 @@ final layout, so a figure must be laid out before it calls them
 - :func:`place_label` puts a short annotation (a time mark's "t = 50 s")
   beside its point, at the first of :data:`LABEL_OFFSETS` where the label
   covers no plotted line, no label placed before and no text of the axes,
-  and lies wholly inside the axes; when no offset is free, at the one that
-  covers least.
+  lies wholly inside the axes and is nearer to its point than to the other
+  points of its series; when no offset is free, at the one that covers least.
 - :func:`label_contours` gives each level of a contour set one inline label
   at the point of its line farthest from the plotted lines and the labels
   already on the axes (``clabel``'s own choice ignores them: a contour label
@@ -48,8 +48,16 @@ CONTOUR_CLEARANCE_PX = 14.0
 #: Penalty of a label that leaves the axes, against one per covered line sample: outside
 #: the axes is worse than any overlap (it is clipped or collides with the tick labels).
 _OUTSIDE_PENALTY = 1.0e6
-#: Penalty of a label that covers another label, against one per covered line sample.
-_LABEL_PENALTY = 1.0e3
+#: Penalty of a label that covers another label, against one per covered line sample:
+#: both become unreadable (worse than any place short of leaving the axes).
+_LABEL_PENALTY = 1.0e4
+#: Penalty of a label that is not clearly its own point's: another point of its series
+#: lies less than :data:`AMBIGUITY_RATIO` times as far from it (it would be read as that
+#: point's label; worse than covering a line, better than covering a label).
+_AMBIGUOUS_PENALTY = 1.0e3
+#: How much farther than its own point every other point of the series must be from a
+#: label: at 1 the nearer point wins, which the eye does not tell at a few pixels' odds.
+AMBIGUITY_RATIO = 1.5
 
 
 def _line_points(ax: Axes) -> np.ndarray:
@@ -101,7 +109,7 @@ def _covered(box: Bbox, pts: np.ndarray) -> int:
 
 
 def place_label(ax: Axes, text: str, xy: Sequence[float], *, color,
-                fontsize: float = 7.0) -> None:
+                fontsize: float = 7.0, rivals: Sequence[Sequence[float]] = ()) -> None:
     """Annotate the data point ``xy`` with ``text`` where it covers nothing (see the module).
 
     Parameters
@@ -116,11 +124,17 @@ def place_label(ax: Axes, text: str, xy: Sequence[float], *, color,
         Text colour (that of the curve it labels).
     fontsize : float
         Points.
+    rivals : sequence of (float, float)
+        The other labelled points of the same series (data coordinates): a place
+        nearer to one of them than to ``xy`` is taken only when no other is free.
     """
     renderer = ax.figure.canvas.get_renderer()
     frame = ax.get_window_extent(renderer)
     pts = _line_points(ax)
     texts = _text_boxes(ax, renderer)
+    own = ax.transData.transform(np.asarray(xy, float).reshape(1, 2))[0]
+    others = (ax.transData.transform(np.asarray(rivals, float).reshape(-1, 2))
+              if len(rivals) else np.empty((0, 2)))
     best, best_cost = None, None
     for (dx, dy), ha, va in LABEL_OFFSETS:
         ann = ax.annotate(text, xy, textcoords="offset points", xytext=(dx, dy),
@@ -129,7 +143,8 @@ def place_label(ax: Axes, text: str, xy: Sequence[float], *, color,
         box = ann.get_window_extent(renderer)
         pad = box.expanded(1.06, 1.15)
         cost = (_OUTSIDE_PENALTY * (not _contains(frame, box))
-                + _LABEL_PENALTY * sum(pad.overlaps(o) for o in texts) + _covered(pad, pts))
+                + _LABEL_PENALTY * sum(pad.overlaps(o) for o in texts) + _covered(pad, pts)
+                + _AMBIGUOUS_PENALTY * _ambiguous(box, own, others))
         if best_cost is None or cost < best_cost:
             if best is not None:
                 best.remove()
@@ -138,6 +153,22 @@ def place_label(ax: Axes, text: str, xy: Sequence[float], *, color,
             ann.remove()
         if cost == 0:
             break
+
+
+def _box_distance(box: Bbox, pts: np.ndarray) -> np.ndarray:
+    """Distance (display units) from ``box`` to each of the points ``pts`` (0 inside)."""
+    dx = np.maximum(np.maximum(box.x0 - pts[:, 0], pts[:, 0] - box.x1), 0.0)
+    dy = np.maximum(np.maximum(box.y0 - pts[:, 1], pts[:, 1] - box.y1), 0.0)
+    return np.hypot(dx, dy)
+
+
+def _ambiguous(box: Bbox, own: np.ndarray, others: np.ndarray) -> bool:
+    """Whether one of ``others`` is less than :data:`AMBIGUITY_RATIO` times as far from a
+    label in ``box`` as its own point ``own``."""
+    if not len(others):
+        return False
+    near = AMBIGUITY_RATIO * _box_distance(box, own[None, :])[0]
+    return bool(np.min(_box_distance(box, others)) < near)
 
 
 def _contains(outer: Bbox, inner: Bbox) -> bool:
@@ -183,9 +214,7 @@ def label_contours(ax: Axes, cs, fmt: Callable[[float], str], *, fontsize: float
         if len(others):
             clear = _nearest(pts, others)
         for b in boxes:
-            dx = np.maximum(np.maximum(b.x0 - pts[:, 0], pts[:, 0] - b.x1), 0.0)
-            dy = np.maximum(np.maximum(b.y0 - pts[:, 1], pts[:, 1] - b.y1), 0.0)
-            clear = np.minimum(clear, np.hypot(dx, dy))
+            clear = np.minimum(clear, _box_distance(b, pts))
         k = int(np.argmax(clear))
         if clear[k] < CONTOUR_CLEARANCE_PX:
             continue            # no free place on this level's line: no label, no clutter

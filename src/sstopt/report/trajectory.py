@@ -189,11 +189,12 @@ def _time_ticks(ax: Axes, solution: Solution, x, y, i: int, step: float) -> None
     ticks = np.arange(0.0, t[-1] + 1e-9, step)
     xt, yt = np.interp(ticks, t, x), np.interp(ticks, t, y)
     ax.plot(xt, yt, _MARKERS[i % len(_MARKERS)], color=f"C{i}", ms=5, ls="none")
-    for tk, a, b in zip(ticks, xt, yt, strict=True):
+    for k, (tk, a, b) in enumerate(zip(ticks, xt, yt, strict=True)):
         if tk == 0 and i > 0:
             continue
+        rivals = [(xt[j], yt[j]) for j in range(len(ticks)) if j != k]
         place_label(ax, f"t = {tk:g} s" if tk in (0.0, step) else f"{tk:g}", (a, b),
-                    color=f"C{i}")
+                    color=f"C{i}", rivals=rivals)
 
 
 def _finish(ax: Axes, xlabel: str | None, ylabel: str, legend: bool = False) -> None:
