@@ -282,7 +282,13 @@ def test_too_small_heat_load_is_infeasible():
     assert s.status != "optimal"
     assert s.status == "infeasible"
     assert "unreachable" in s.message or "No trajectory" in s.message
-    assert "vehicle" not in s.message.split("The mission may be beyond")[0]   # generic part
+    # IPOPT's infeasibility is no proof: the diagnosis (the ascent's own words: the least
+    # heat load against the limit) leads; the generic part follows it
+    assert s.message.startswith("The heat-load limit of 1000 BTU/ft^2 is below the least "
+                                "heat load found for this vehicle, 1.55"), s.message
+    assert s.message.startswith(s.info["diagnosis"])
+    generic = s.message[len(s.info["diagnosis"]):].split("The mission may be beyond")[0]
+    assert "vehicle" not in generic
 
 
 def test_an_unconverged_heat_limited_solve_names_the_limit_as_a_cause():

@@ -117,8 +117,10 @@ class DirectCollocation:
             if not best.success and best.status != Status.INFEASIBLE and diagnosed:
                 best.message += (f" Another start was diagnosed infeasible: "
                                  f"{diagnosed[0].message}")
+        # IPOPT's "infeasible" is local (it found no feasible point near its path): it is
+        # diagnosed like a failure; only a proof of infeasibility is not
         if (diagnose and cold_fallback and problem.diagnose is not None
-                and not best.success and best.status != Status.INFEASIBLE
+                and not best.success and not best.info.get("infeasibility_proof")
                 and not self._budget.exhausted and not self._budget.expired()):
             self._diagnose(problem, best)
         return account(best, log, t_start)
