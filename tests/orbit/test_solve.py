@@ -257,3 +257,26 @@ def test_solve_out_draws_every_phase_and_the_altitude_velocity_figure(preset, tm
     assert len(sol.phase_boundaries) == 3          # the marks: switch, coast, circularise
     md = (tmp_path / "report.md").read_text()
     assert "fig14_altitude_velocity.png" in md and "circular speed" in md
+
+
+def test_fig14_explains_its_altitude_and_names_each_phase_once(preset, tmp_path, monkeypatch):
+    """Fig 14's axis is h - h0 like Figs 5, 10 and 11, and its caption says what h0 is and
+    how far the ascent dives below it; the legend has one entry per phase (its colour), the
+    line styles once, and a phase the optimum does not fly says so."""
+    from sstopt.report import orbit
+
+    case, sol = preset
+    figs = []
+    monkeypatch.setattr(orbit, "save_figure", lambda fig, path: figs.append(fig) or path)
+    orbit.fig_altitude_velocity(sol, tmp_path / "14.png")
+    ax = figs[0].axes[0]
+    assert ax.get_ylabel() == "altitude h - h0 (1000 ft)"
+    entries = [t.get_text() for t in ax.get_legend().get_texts()]
+    collapsed = set(sol.checks.get("durations_at_lower_bound", ()))
+    for name in sol.phases:
+        assert sum(e.startswith(name) for e in entries) == 1, entries
+        assert (f"{name} (not flown: no duration)" in entries) == (name in collapsed)
+    assert "solid: inertial speed" in entries and "dotted: Earth-relative speed" in entries
+    caption = orbit.orbit_captions(sol)[orbit.ALTITUDE_VELOCITY_PNG]
+    assert "Altitude is h - h0: h0 = 0 ft is the start" in caption
+    assert "below the start" in caption and "not from sea level" in caption

@@ -13,6 +13,7 @@ from ..ascent import case_of
 from ..ascent.limits import IE, IGAMMA, IH
 from ..models.orbit import circular_speed, inertial_velocity
 from ..orbit.plan import PHASE_AIR
+from .captions import altitude_note
 from .figures import _new_figure, save_figure
 
 #: File names of :func:`orbit_figures` and of the trade's figure.
@@ -27,24 +28,28 @@ def fig_altitude_velocity(sol, path: str | Path) -> Path:
     pl = case.planet
     fig = _new_figure((7.0, 5.0))
     ax = fig.add_subplot()
+    h0 = case.mission.h0_ft           # the axis is h - h0, as on Figs 5, 10 and 11
     h_all = []
-    for name, ph in sol.phases.items():
+    collapsed = set(sol.checks.get("durations_at_lower_bound", ()))   # the optimum skips
+    for k, (name, ph) in enumerate(sol.phases.items()):
         x = ph.x
         V = np.asarray(case.eom.speed(x[IE], x[IH]), float)
         v_r, v_h = inertial_velocity(pl, x[IH], V, x[IGAMMA])
-        ax.plot(np.hypot(v_r, v_h) / 1e3, x[IH] / 1e3, label=f"{name} (inertial)")
-        ax.plot(V / 1e3, x[IH] / 1e3, ":", color=ax.lines[-1].get_color(),
-                label=f"{name} (Earth-relative)")
+        ax.plot(np.hypot(v_r, v_h) / 1e3, (x[IH] - h0) / 1e3, color=f"C{k}",
+                label=f"{name} (not flown: no duration)" if name in collapsed else name)
+        ax.plot(V / 1e3, (x[IH] - h0) / 1e3, ":", color=f"C{k}")
         h_all.append(x[IH])
     h = np.linspace(0.0, max(float(np.max(np.concatenate(h_all))), 1.0), 200)
-    ax.plot(np.asarray(circular_speed(pl, h), float) / 1e3, h / 1e3, "k--",
+    ax.plot(np.asarray(circular_speed(pl, h), float) / 1e3, (h - h0) / 1e3, "k--",
             label="circular speed (inertial)")
+    ax.plot([], [], "-", color="0.4", label="solid: inertial speed")
+    ax.plot([], [], ":", color="0.4", label="dotted: Earth-relative speed")
     if PHASE_AIR in sol.phases:
         xs = sol.phases[PHASE_AIR].x[:, -1]
         V = float(case.eom.speed(xs[IE], xs[IH]))
-        ax.plot([V / 1e3], [xs[IH] / 1e3], "r*", ms=12, label="switch (Earth-relative)")
+        ax.plot([V / 1e3], [(xs[IH] - h0) / 1e3], "r*", ms=12, label="switch (Earth-relative)")
     ax.set_xlabel("speed (1000 ft/s)")
-    ax.set_ylabel("altitude (1000 ft)")
+    ax.set_ylabel("altitude h - h0 (1000 ft)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left")
     ax.set_title("Fig. 14  Altitude against speed, to orbit")
@@ -62,7 +67,8 @@ def orbit_captions(sol) -> dict[str, str]:
         f"Earth-relative speed (dotted), the circular speed sqrt(g r) of the model's gravity "
         f"(dashed) and the switch from scramjet to rocket (star).  Read how close the "
         f"scramjet comes to orbital speed before the switch, and the insertion where the "
-        f"inertial curve meets the circular speed at the orbit's {h:,.0f} ft.")}
+        f"inertial curve meets the circular speed at the orbit's {h:,.0f} ft. "
+        f"{altitude_note({'': sol})}")}
 
 
 def orbit_figures(sol, out: str | Path) -> list[Path]:
