@@ -148,3 +148,22 @@ def test_reproduce_switch_trade_end_to_end(tmp_path, capsys):
     assert (len(ok) == len(pts)) == ("switch-trade solves were not certified" not in err)
     assert (out / "fig15_switch_trade.png").stat().st_size > 10_000
     assert "To orbit: the switch trade" in (out / "report.md").read_text()
+
+
+def test_trade_caption_takes_its_numbers_from_the_preset_and_the_points():
+    """Fig 15's caption: the orbit, the switch altitude and the rocket's Isp are the preset's,
+    the span of one point is that point, and 'less in orbit' is said only when it holds."""
+    from sstopt.config.loader import load_case
+    from sstopt.report.orbit import trade_caption
+
+    case = load_case("to-orbit")
+    one = trade_caption({"points": [{"mach_forced": 22.0, "certified": True,
+                                     "W_orbit_ratio": 0.55}], "free": {"W_orbit_ratio": 0.59}})
+    assert "(Mach 22, 1 of 1 forced points certified" in one
+    assert f"{case.mission.orbit.altitude_ft:,.0f} ft" in one
+    assert f"{case.mission.switch.h_max_ft:,.0f} ft" in one
+    assert f"{case.vehicle.rocket.isp_vac_s:g} s rocket" in one
+    assert "every forced switch puts less in orbit" in one
+    above = trade_caption({"points": [{"mach_forced": 8.0, "certified": False,
+                                       "W_orbit_ratio": 0.6}], "free": {"W_orbit_ratio": 0.59}})
+    assert "every forced switch" not in above and "local optimum" in above

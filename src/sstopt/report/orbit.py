@@ -104,17 +104,30 @@ def fig_switch_trade(trade: Mapping[str, Any], path: str | Path) -> Path:
 
 def trade_caption(trade: Mapping[str, Any]) -> str:
     """The caption of :data:`SWITCH_TRADE_PNG` for ``trade``."""
+    from ..config.loader import load_case  # noqa: PLC0415
+    from ..studies.switch_trade import TRADE_PRESET  # noqa: PLC0415
+
+    case = load_case(TRADE_PRESET)
     pts = trade["points"]
     ok = sum(bool(p["certified"]) for p in pts)
-    machs = [p["mach_forced"] for p in pts]
-    span = f"Mach {min(machs):g} to {max(machs):g}" if machs else "no point"
-    return (f"The to-orbit preset's weight in orbit W_orbit/W0 (100 nmi circular) against a "
-            f"forced switch Mach number from scramjet to rocket ({span}, {ok} of "
-            f"{len(pts)} forced points certified; hollow markers: not certified), the switch "
-            f"altitude free up to 200,000 ft, and the free optimum (star).  Read what an "
-            f"earlier hand-over to the rocket costs in this model: every lower switch puts "
-            f"less in orbit, since the model's scramjet is more efficient than the 452 s "
-            f"rocket at every Mach number.")
+    machs = sorted(p["mach_forced"] for p in pts)
+    span = ("no point" if not machs else f"Mach {machs[0]:g}" if len(machs) == 1
+            else f"Mach {machs[0]:g} to {machs[-1]:g}")
+    sw, orbit = case.mission.switch, case.mission.orbit
+    h_max = (f"free up to {sw.h_max_ft:,.0f} ft" if sw.h_max_ft is not None else "free")
+    free = trade["free"].get("W_orbit_ratio")
+    below = [p for p in pts if p.get("W_orbit_ratio") is not None]
+    if free is not None and below and all(p["W_orbit_ratio"] < free for p in below):
+        read = (f"every forced switch puts less in orbit than the free optimum (the model's "
+                f"scramjet burns less propellant per unit of impulse than the "
+                f"{case.vehicle.rocket.isp_vac_s:g} s rocket)")
+    else:
+        read = "where a forced switch does better than the free optimum, that is a local optimum"
+    return (f"The {TRADE_PRESET} preset's weight in orbit W_orbit/W0 (circular orbit at "
+            f"{orbit.altitude_ft:,.0f} ft) against a forced switch Mach number from scramjet "
+            f"to rocket ({span}, {ok} of {len(pts)} forced points certified; hollow markers: "
+            f"not certified), the switch altitude {h_max}, and the free optimum (star).  Read "
+            f"what an earlier hand-over to the rocket costs in this model: {read}.")
 
 
 def write_trade_figure(trade: Mapping[str, Any], out) -> list:
