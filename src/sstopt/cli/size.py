@@ -49,8 +49,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="print one JSON object: status, design, payload_lb, W_ratio, "
                         "iterations, inner_solves, ...")
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="write size_report.md, size.json, size_history.png, trajectory.csv "
-                        "and the trajectory figures of the optimum into DIR")
+                   help="write size_report.md and .html, size.json, size_history.png, "
+                        "trajectory.csv and the trajectory figures of the optimum into DIR")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(run=_run_size)
 

@@ -5,8 +5,9 @@
 - ``size.json``: the summary of ``sstopt size --json`` plus the history;
 - ``size_history.png``: payload and the scaled design variables per evaluation;
 - the seed's trajectory Figures 5 and 7-11 of the optimum and ``trajectory.csv``;
-- ``size_report.md``: the tables (design history, optimum, empty-weight
-  breakdown, payload sensitivities to every design key and vehicle constant).
+- ``size_report.md`` and ``size_report.html`` (self-contained): the tables
+  (design history, optimum, empty-weight breakdown, payload sensitivities to
+  every design key and vehicle constant) and every figure with its caption.
 
 Plotting and the report only read the result objects.
 """
@@ -26,12 +27,15 @@ from ..studies.sizing.optimizer import SizingResult
 from ..studies.sizing.spec import DESIGN_KEYS, HEAT_KEY, ROCKET_DESIGN_KEYS
 from .export import write_trajectory_csv
 from .figures import _new_figure, save_figure
+from .study import render_html, render_markdown
+from .text import Block
 from .trajectory import trajectory_figures
 
 __all__ = ["SIZE_FILES", "sensitivities_at_optimum", "write_size_report"]
 
 #: Files written besides the trajectory figures.
-SIZE_FILES = ("size.json", "size_history.png", "trajectory.csv", "size_report.md")
+SIZE_FILES = ("size.json", "size_history.png", "trajectory.csv", "size_report.md",
+              "size_report.html")
 
 
 def sensitivities_at_optimum(result: SizingResult) -> dict[str, dict[str, float]]:
@@ -79,45 +83,49 @@ def _history_figure(result: SizingResult, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def _markdown(result: SizingResult, sens: dict, figures: list[str]) -> str:
+def _blocks(result: SizingResult, sens: dict, figures: list[str]) -> list[Block]:
+    """The size report as blocks (:class:`~sstopt.report.text.Block`): rendered as
+    ``size_report.md`` and ``size_report.html``."""
     s = result.summary()
-    lines = [f"# Sizing `{result.spec.name}`", "",
-             f"**Status: {s['status']}.** {s['message']}", "",
-             f"Payload {_n(s['payload_lb'], ',.1f')} lb, W(tf)/W0 {_n(s['W_ratio'], '.6f')}, "
-             f"{s['iterations']} SLSQP iterations, {s['inner_solves']} trajectory solves "
-             f"({s['failed_inner_solves']} not certified), {s['elapsed_s']:.1f} s.", "",
-             "## Design", "", "| key | min | max | start | optimum | d payload / d key |",
-             "|---|---|---|---|---|---|"]
+    keys = [v.key for v in result.spec.variables]
+    b = [Block("h", f"Sizing {result.spec.name}", 1),
+         Block("p", f"Status: {s['status']}. {s['message']}"),
+         Block("p", f"Payload {_n(s['payload_lb'], ',.1f')} lb, W(tf)/W0 "
+                    f"{_n(s['W_ratio'], '.6f')}, {s['iterations']} SLSQP iterations, "
+                    f"{s['inner_solves']} trajectory solves ({s['failed_inner_solves']} not "
+                    f"certified), {s['elapsed_s']:.1f} s."),
+         Block("h", "Design", 2)]
+    rows = []
     for v in result.spec.variables:
-        g = s["gradient"].get(v.key)
-        lines.append(f"| `{v.key}` | {v.lo:g} | {v.hi:g} | {v.start:g} | "
-                     f"{_n(s['design'].get(v.key), '.6g')} | {_n(g, '.4g')} |")
-    active = ", ".join(f"{k} ({b})" for k, b in s["active_bounds"].items()) or "none"
-    lines += ["", f"KKT residual (projected gradient, fraction of W0 per full range): "
-                  f"{_n(s['kkt_residual'], '.2e')} (tolerance {s['kkt_tol']:.0e}); active "
-                  f"bounds: {active}.",
-              "", "## Empty weight at the optimum (lb)", "", "| component | lb |", "|---|---|"]
-    for k, v in s["breakdown_lb"].items():
-        lines.append(f"| {k} | {_n(v, ',.1f')} |")
-    lines += ["", "## Sensitivities at the optimum (from the NLP multipliers)", "",
-              "| key | dW(tf)/dkey | dpayload/dkey |", "|---|---|---|"]
-    for k, d in sens.items():
-        lines.append(f"| `{k}` | {_n(d['dW_tf'], '.6g')} | {_n(d['dpayload'], '.6g')} |")
-    lines += ["", "## Design history", "",
-              "One row per trajectory solve (evaluation); `iteration` is the SLSQP iteration "
-              "it belongs to (0: the start), as in the progress lines of `sstopt size`.", "",
-              "| evaluation | iteration | status | payload (lb) | " +
-              " | ".join(v.key.rsplit('.', 1)[-1] for v in result.spec.variables) + " |",
-              "|---|---|---|---|" + "---|" * len(result.spec.variables)]
-    for i, h in enumerate(result.history, 1):
-        vals = " | ".join(f"{h['design'][v.key]:.6g}" for v in result.spec.variables)
-        lines.append(f"| {i} | {h['iteration']} | {h['status']} | {_n(h['payload_lb'], ',.1f')}"
-                     f" | {vals} |")
-    lines += ["", "## Figures", ""]
+        rows.append([v.key, f"{v.lo:g}", f"{v.hi:g}", f"{v.start:g}",
+                     _n(s["design"].get(v.key), ".6g"), _n(s["gradient"].get(v.key), ".4g")])
+    b.append(Block("table", (["key", "min", "max", "start", "optimum", "d payload / d key"],
+                             rows)))
+    active = ", ".join(f"{k} ({bd})" for k, bd in s["active_bounds"].items()) or "none"
+    b += [Block("p", f"KKT residual (projected gradient, fraction of W0 per full range): "
+                     f"{_n(s['kkt_residual'], '.2e')} (tolerance {s['kkt_tol']:.0e}); active "
+                     f"bounds: {active}."),
+          Block("h", "Empty weight at the optimum (lb)", 2),
+          Block("table", (["component", "lb"],
+                          [[k, _n(v, ",.1f")] for k, v in s["breakdown_lb"].items()])),
+          Block("h", "Sensitivities at the optimum (from the NLP multipliers)", 2),
+          Block("table", (["key", "dW(tf)/dkey", "dpayload/dkey"],
+                          [[k, _n(d["dW_tf"], ".6g"), _n(d["dpayload"], ".6g")]
+                           for k, d in sens.items()])),
+          Block("h", "Design history", 2),
+          Block("p", "One row per trajectory solve (evaluation); iteration is the SLSQP "
+                     "iteration it belongs to (0: the start), as in the progress lines of "
+                     "sstopt size."),
+          Block("table", (["evaluation", "iteration", "status", "payload (lb)",
+                           *[k.rsplit(".", 1)[-1] for k in keys]],
+                          [[str(i), str(h["iteration"]), str(h["status"]),
+                            _n(h["payload_lb"], ",.1f"),
+                            *[f"{h['design'][k]:.6g}" for k in keys]]
+                           for i, h in enumerate(result.history, 1)])),
+          Block("h", "Figures", 2)]
     captions = _captions(result)
-    for f in figures:
-        lines += [f"![{f}]({f})", ""] + ([f"*{f}*: {captions[f]}", ""] if f in captions else [])
-    return "\n".join(lines)
+    b += [Block("figure", f, caption=captions.get(f, "")) for f in figures]
+    return b
 
 
 def _captions(result: SizingResult) -> dict[str, str]:
@@ -166,5 +174,7 @@ def write_size_report(result: SizingResult, out: str | Path) -> list[Path]:
 
             written += orbit_figures(sol, out)
     figures = [p.name for p in written if p.suffix == ".png"]
-    written.append(atomic_write_text(out / "size_report.md", _markdown(result, sens, figures)))
+    blocks = _blocks(result, sens, figures)
+    written.append(atomic_write_text(out / "size_report.md", render_markdown(blocks)))
+    written.append(atomic_write_text(out / "size_report.html", render_html(blocks, out)))
     return written

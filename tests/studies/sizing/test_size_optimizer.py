@@ -95,6 +95,9 @@ def test_size_cli_two_variables_interior_optimum(tmp_path, capsys):
     assert "## Sensitivities at the optimum" in md and "size_history.png" in md
     assert "*size_history.png*: The sizing loop of" in md       # every figure has a caption
     assert md.count("![") == md.count("*: ")
+    page = (out / "size_report.html").read_text()         # the same, self-contained
+    assert page.count("<figcaption>") == md.count("![") and "data:image/png;base64" in page
+    assert "The sizing loop of" in page
     for name in ("size_history.png", "trajectory.csv", "fig05_states.png"):
         assert (out / name).stat().st_size > 0
 
