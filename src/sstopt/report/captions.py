@@ -12,12 +12,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from ..ascent import case_of
 from ..solution import Solution
 from .figures import MODEL_FIGURES
-from .trajectory import TRAJECTORY_FIGURES, case_limits, short_number
+from .trajectory import TRAJECTORY_FIGURES, altitude_note, case_limits, short_number
 
 __all__ = ["altitude_note", "model_captions", "study_captions", "trajectory_captions"]
 
@@ -27,26 +25,6 @@ def _cases(labels) -> str:
     if len(labels) <= 1:
         return labels[0] if labels else "the case"
     return ", ".join(labels[:-1]) + " and " + labels[-1]
-
-
-def altitude_note(solutions: Mapping[str, Solution]) -> str:
-    """What ``h - h0`` means, and how far the paths dive below the start (when they do)."""
-    sols = [s for s in solutions.values() if case_of(s) is not None and s.t.size]
-    if not sols:
-        return ""
-    case = case_of(sols[0])
-    h0 = case.mission.h0_ft
-    low = min(float(np.nanmin(np.asarray(s.x[1], float))) - case_of(s).mission.h0_ft
-              for s in sols)
-    if case.atmosphere.model == "exponential":
-        where = (f"h0 = {h0:,.0f} ft is the start, measured in the model's exponential "
-                 f"atmosphere from its reference altitude (pressure "
-                 f"{float(case.atmosphere.pressure(h0)):,.0f} psf at h0), not from sea level")
-    else:
-        where = f"h0 = {h0:,.0f} ft is the start altitude above sea level"
-    dive = (f"; the ascent first dives to {abs(low):,.0f} ft below the start, trading height "
-            f"for speed, so h - h0 is negative there" if low < 0 else "")
-    return f"Altitude is h - h0: {where}{dive}."
 
 
 def _limits_note(solutions: Mapping[str, Solution]) -> str:

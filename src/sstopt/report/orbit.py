@@ -13,8 +13,8 @@ from ..ascent import case_of
 from ..ascent.limits import IE, IGAMMA, IH
 from ..models.orbit import circular_speed, inertial_velocity
 from ..orbit.plan import PHASE_AIR
-from .captions import altitude_note
 from .figures import _new_figure, save_figure
+from .trajectory import altitude_note
 
 #: File names of :func:`orbit_figures` and of the trade's figure.
 ALTITUDE_VELOCITY_PNG = "fig14_altitude_velocity.png"

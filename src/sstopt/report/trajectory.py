@@ -174,6 +174,26 @@ def _time_step(tf: float) -> float:
     return 10.0 * k
 
 
+def altitude_note(solutions: Mapping[str, Solution]) -> str:
+    """What ``h - h0`` means, and how far the paths dive below the start (when they do)."""
+    sols = [s for s in solutions.values() if case_of(s) is not None and s.t.size]
+    if not sols:
+        return ""
+    case = case_of(sols[0])
+    h0 = case.mission.h0_ft
+    low = min(float(np.nanmin(np.asarray(s.x[1], float))) - case_of(s).mission.h0_ft
+              for s in sols)
+    if case.atmosphere.model == "exponential":
+        where = (f"h0 = {h0:,.0f} ft is the start, measured in the model's exponential "
+                 f"atmosphere from its reference altitude (pressure "
+                 f"{float(case.atmosphere.pressure(h0)):,.0f} psf at h0), not from sea level")
+    else:
+        where = f"h0 = {h0:,.0f} ft is the start altitude above sea level"
+    dive = (f"; the ascent first dives to {abs(low):,.0f} ft below the start, trading height "
+            f"for speed, so h - h0 is negative there" if low < 0 else "")
+    return f"Altitude is h - h0: {where}{dive}."
+
+
 def _time_ticks(ax: Axes, solution: Solution, x, y, i: int, step: float) -> None:
     """Mark ``(x(t), y(t))`` every ``step`` seconds and annotate the times.
 
