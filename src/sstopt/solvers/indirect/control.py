@@ -15,7 +15,14 @@ import casadi as ca
 
 from .hamiltonian import Canonical
 
-__all__ = ["BRANCH_MARGIN", "least_hamiltonian", "newton_control"]
+__all__ = ["BRANCH_MARGIN", "SX_OPTIONS", "least_hamiltonian", "newton_control"]
+
+#: Options of the shooter's SX step functions (and of their derivatives): common
+#: subexpressions merged, the same operations on the same operands, so the same numbers.
+#: The baseline's RK4 step: 2,637 -> 1,890 instructions, its 7-direction forward
+#: derivative (the Jacobian's) 31,306 -> 23,583; CasADi's virtual machine runs them in
+#: proportion.
+SX_OPTIONS: dict = {"cse": True, "der_options": {"cse": True}}
 
 #: Relative decrease of ``H`` (in units of ``sum_i |lambda_i f_i|``) that a second
 #: candidate control must bring to replace the first.  Two Newton results on the same

@@ -46,8 +46,9 @@ import numpy as np
 
 from ...problem.ocp import OptimalControlProblem
 from . import native
-from .control import least_hamiltonian, newton_control
+from .control import SX_OPTIONS, least_hamiltonian, newton_control
 from .hamiltonian import Canonical
+from .last_call import LastCall
 
 __all__ = ["INPUT_NAMES", "ShootingLayout", "Shooter", "clear_cache", "shooter_for"]
 
@@ -61,13 +62,6 @@ INPUT_NAMES: tuple[str, ...] = ("p", "x0", "target", "L", "lo", "hi", "a_guess",
 # ----------------------------------------------------------------------
 # Layout of the shooting problem
 # ----------------------------------------------------------------------
-#: Options of the SX step functions (and of their derivatives): common subexpressions
-#: merged, the same operations on the same operands, so the same numbers.  The baseline's
-#: RK4 step: 2,637 -> 1,890 instructions, its 7-direction forward derivative (the
-#: Jacobian's) 31,306 -> 23,583; CasADi's virtual machine runs them in proportion.
-SX_OPTIONS: dict[str, Any] = {"cse": True, "der_options": {"cse": True}}
-
-
 @dataclass(frozen=True)
 class ShootingLayout:
     """Structure of one shooting problem (what is known, free and unknown).
@@ -209,8 +203,7 @@ class Shooter:
         #: How each function runs: ``{name: info}`` with ``compiled`` (machine code
         #: from the disk cache of :mod:`.native`) or not, and why.
         self.native_info: dict[str, dict[str, Any]] = {}
-        #: The last :meth:`residual_jacobian` call: ``(point key, (r, J, J_L))``.
-        self._last_rj: tuple[bytes, tuple[np.ndarray, ...]] | None = None
+        self._last_rj = LastCall()          # the last residual_jacobian: (r, J, J_L)
         self._step, self._a_start, self._parts_digest = _parts(canonical, layout, self)
         self.build_s = time.perf_counter() - t0
 
@@ -494,28 +487,19 @@ class Shooter:
 
     def residual(self, z: np.ndarray, args: Sequence[Any]) -> np.ndarray:
         """Scaled shooting residuals at the unknowns ``z`` (see :meth:`residual_names`)."""
-        last = self._last_rj
-        if last is not None and last[0] == _point_key(z, args):
-            return last[1][0].copy()
-        return np.asarray(self._function("r")(z, *args)).ravel()
+        last = self._last_rj.get(z, args)
+        return last[0] if last is not None else np.asarray(self._function("r")(z, *args)).ravel()
 
     def residual_jacobian(self, z: np.ndarray, args: Sequence[Any]
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Residuals, their Jacobian ``dr/dz`` and their derivative ``dr/dL`` (given ``L``).
-
-        The last point's answer is kept (:func:`_point_key`: ``z`` and every input,
-        exactly): a search or a march that asks again at the point a Newton solve
-        ended on (its sensitivity, the next march's start) gets it without another
-        integration (a Jacobian costs about 18 residuals in CasADi's virtual machine).
-        """
-        key = _point_key(z, args)
-        last = self._last_rj
-        if last is not None and last[0] == key:
-            return tuple(a.copy() for a in last[1])
+        """Residuals, their Jacobian ``dr/dz`` and their derivative ``dr/dL`` (given ``L``;
+        the last point's answer is kept: :class:`.last_call.LastCall`)."""
+        last = self._last_rj.get(z, args)
+        if last is not None:
+            return last
         r, J, JL = self._function("rJ")(z, *args)
-        out = (np.asarray(r).ravel(), np.asarray(J), np.asarray(JL).ravel())
-        self._last_rj = (key, out)
-        return tuple(a.copy() for a in out)
+        return self._last_rj.put(z, args, (np.asarray(r).ravel(), np.asarray(J),
+                                           np.asarray(JL).ravel()))
 
     # ------------------------------------------------------------------
     def unpack_trajectory(self, z: np.ndarray, args: Sequence[Any]) -> dict[str, np.ndarray]:
@@ -562,14 +546,6 @@ class Shooter:
 _SHOOTERS: dict[Any, Shooter] = {}
 _CANONICAL: dict[Any, Canonical] = {}
 _PARTS: dict[tuple, tuple[Canonical, ca.Function, ca.Function, str]] = {}
-
-
-def _point_key(z: np.ndarray, args: Sequence[Any]) -> bytes:
-    """The exact point of a shooter call: the bytes of ``z`` and of every numeric input."""
-    parts = [np.ascontiguousarray(z, float).tobytes()]
-    parts += [np.ascontiguousarray(a, float).tobytes() + bytes(str(np.shape(a)), "ascii")
-              for a in args]
-    return b"\0".join(parts)
 
 
 def _parts(can: Canonical, lay: ShootingLayout, sh: Shooter
