@@ -257,6 +257,8 @@ def test_solve_out_draws_every_phase_and_the_altitude_velocity_figure(preset, tm
     assert len(sol.phase_boundaries) == 3          # the marks: switch, coast, circularise
     md = (tmp_path / "report.md").read_text()
     assert "fig14_altitude_velocity.png" in md and "circular speed" in md
+    # the captions of Figs 5, 7-11 say what the phase marks are
+    assert md.count(f"The phases ({', '.join(sol.phases)}) meet at the dotted vertical") == 6
 
 
 def test_fig14_explains_its_altitude_and_names_each_phase_once(preset, tmp_path, monkeypatch):

@@ -31,6 +31,7 @@ def test_every_reproduce_figure_has_a_caption(baseline_solution, heat_limited_so
     for name in (*TRAJECTORY_FIGURES, *ADJOINT_FIGURES):   # the cases shown, by name
         assert "unconstrained heat load" in caps[name], name
         assert HEAT_LABELS["constrained"] in caps[name], name
+        assert "The phases" not in caps[name]            # one phase: no phase marks
     assert "155,100 BTU/ft^2" in caps["fig13_heat_trade.png"]
     assert "1 dotted vertical line" in caps["fig13_heat_trade.png"]
     assert "2.48e5 BTU/ft^2" in caps["fig12_carpet.png"]

@@ -27,6 +27,16 @@ def _cases(labels) -> str:
     return ", ".join(labels[:-1]) + " and " + labels[-1]
 
 
+def _phases_note(solutions: Mapping[str, Solution]) -> str:
+    """Where a multi-phase flight changes phase, as the figures mark it (none: "")."""
+    names = next((list(s.phases) for s in solutions.values()
+                  if getattr(s, "phase_boundaries", ())), None)
+    if not names:
+        return ""
+    return (f"  The phases ({', '.join(names)}) meet at the dotted vertical lines of the time "
+            f"axes and at the short bars on the paths of Figs 10 and 11.")
+
+
 def _limits_note(solutions: Mapping[str, Solution]) -> str:
     limits = sorted({text for s in solutions.values() if case_of(s) is not None
                      for text in case_limits(case_of(s))})
@@ -41,13 +51,14 @@ def trajectory_captions(solutions: Mapping[str, Solution]) -> dict[str, str]:
     who = _cases(solutions)
     alt = altitude_note(solutions)
     lim = _limits_note(solutions)
+    ph = _phases_note(solutions)
     f05, f07, f08, f09, f10, f11 = TRAJECTORY_FIGURES
     return {
         f05: f"State histories of the optimal ascent, {who}: energy height E/E_ref, altitude "
              f"h - h0, flight-path angle gamma, weight fraction W/W0 (its end value W(tf)/W0 "
              f"is the payload figure of merit), heat load Q, and the control alpha, against "
              f"time.  Read how fast each ascent gains energy and where it burns its fuel. "
-             f"{alt}{lim}",
+             f"{alt}{lim}{ph}",
         "fig06_adjoints.png":
             f"Adjoint (costate) histories, {who}, in the seed's non-dimensional scaling "
             f"(lambda = dJ/dx with J = -W(tf)/W0).  Read each as minus the payload fraction "
@@ -56,24 +67,24 @@ def trajectory_captions(solutions: Mapping[str, Solution]) -> dict[str, str]:
             f"unless a heat-load limit is active (the legend gives it).",
         f07: f"Speed V and dynamic pressure q against time, {who}; the legend gives each peak "
              f"q.  Read how long the ascent stays at high dynamic pressure, where the scramjet "
-             f"gives the most thrust.{lim}",
+             f"gives the most thrust.{lim}{ph}",
         f08: f"Thrust (solid) and drag (dashed) divided by the force scale p_ref Ae0, and the "
              f"fuel flow rate, against time, {who}.  Read the margin of thrust over drag, which "
              f"accelerates the vehicle; the area under the fuel flow is the fuel burnt, "
-             f"W0 - W(tf).",
+             f"W0 - W(tf).{ph}",
         f09: f"Lift divided by p_ref Ae0 and the flight-path angle gamma against time, {who}.  "
              f"Read the pull-up out of the dive (the lift peak, gamma turning from negative "
              f"to positive) and the lift falling afterwards, as the speed makes the "
-             f"centrifugal relief carry more of the weight.",
+             f"centrifugal relief carry more of the weight.{ph}",
         f10: f"Altitude h - h0 against Mach number, {who}, over lines of constant energy "
              f"height E (grey, labels in ft: 3e6 is 3,000,000 ft), dynamic pressure q "
              f"(dashed, psf) and stagnation heating rate (dotted, BTU/ft^2/s); the marks on "
              f"the paths are "
              f"equal steps of time.  Read which dynamic pressures and heating rates each path "
-             f"flies through and how quickly it crosses the energy lines. {alt}{lim}",
+             f"flies through and how quickly it crosses the energy lines. {alt}{lim}{ph}",
         f11: f"Altitude h - h0 against ground range, {who}, with marks at equal steps of time; "
              f"the legend gives each final range.  Read where the ascent covers its distance: "
-             f"a path that reaches its final altitude sooner has a shorter range. {alt}",
+             f"a path that reaches its final altitude sooner has a shorter range. {alt}{ph}",
     }
 
 
