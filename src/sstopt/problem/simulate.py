@@ -200,9 +200,11 @@ def _pieces(control, edges: np.ndarray, t_in: np.ndarray):
     control ``i`` on stretch ``k`` (highest power first, in time from the stretch's
     start, as :func:`_coefficient_array` lays them out); ``keep`` selects, among the
     ends of the stretches, those at ``t_in``.  On a
-    bound arc of an :class:`~sstopt.solvers.arcs.ArcControl` the control is the
-    bound (a constant); elsewhere the base polynomial of the mesh interval,
-    clipped to the bounds.  None for a control without polynomials.
+    bound arc of an :class:`~sstopt.solvers.arcs.ArcControl` the control is what the
+    arc holds on that mesh interval (the bound, a constant, or the base polynomial:
+    ``ArcControl.bound_value``); elsewhere
+    the base polynomial of the mesh interval, clipped to the bounds.  None for a control
+    without polynomials.
     """
     arcs = getattr(control, "arcs", None)
     base = control.base if arcs is not None else control
@@ -223,13 +225,14 @@ def _pieces(control, edges: np.ndarray, t_in: np.ndarray):
     C = _coefficient_array(base.coefficients, b_starts.size)
     n_u = C.shape[1]
     P = _shift(C[k], np.repeat((cuts[:-1] - b_starts[k])[:, None], n_u, axis=1))
-    for arc in arcs or ():
+    for j, arc in enumerate(arcs or ()):
         if arc.kind == "interior":
             continue
         on = (mid >= arc.t0) & (mid <= arc.t1)
-        value = control.lower[arc.control] if arc.kind == "lower" else control.upper[arc.control]
+        value = np.array([control.bound_value(j, kk) for kk in k], float)
+        on &= ~np.isnan(value)          # NaN: the base polynomial is flown there
         P[on, arc.control, :] = 0.0
-        P[on, arc.control, -1] = value
+        P[on, arc.control, -1] = value[on]
     ends = cuts[1:]
     keep = np.zeros(ends.size, bool)
     if t_in.size:
@@ -246,7 +249,7 @@ def integrate_piecewise(pr: OptimalControlProblem, control, x0, tf: float, t_eva
 
     ``control`` is a :class:`~sstopt.solution.PiecewisePolynomialControl`
     (``starts``, ``coefficients[i][k]``, optional ``lower``/``upper``) or an
-    :class:`~sstopt.solvers.arcs.ArcControl` over one (bound arcs held exactly);
+    :class:`~sstopt.solvers.arcs.ArcControl` over one (bound arcs held constant);
     ``atol`` applies to the states divided by ``scale``.  When ``t_eval`` sits
     at the same relative positions in every interval (the solution's nodes on
     its own mesh), each interval is one integrator call with those outputs;

@@ -18,8 +18,9 @@ never steps across a jump.
 from __future__ import annotations
 
 import bisect
+import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -109,14 +110,36 @@ class ArcControl:
     lower: tuple[float, ...]
     upper: tuple[float, ...]
     starts: tuple[float, ...]
+    held: tuple[tuple[float, ...] | None, ...] | None = field(default=None, compare=False)
 
     @classmethod
-    def build(cls, base, arcs: Sequence[Arc], lower, upper) -> ArcControl:
-        """Combine ``base`` (which may have its own ``starts``) with the arcs."""
+    def build(cls, base, arcs: Sequence[Arc], lower, upper, nodes=None) -> ArcControl:
+        """Combine ``base`` (which may have its own ``starts``) with the arcs.
+
+        With ``nodes = (t, u)`` (the solution's collocation times and controls) a bound
+        arc holds its bound only on the base's intervals that contain one of its ends,
+        and flies the base's clipped polynomial on the intervals wholly inside it
+        (:func:`held_values`): an interior-point NLP leaves a control on a weakly active
+        bound some 1e-6 of its range inside, and a flight whose excess thrust is a small
+        part of its thrust, re-simulated at the bound instead, drifts from the states
+        that control produced (1.6e-4 of the energy's scale over a 248 s ascent against
+        9e-9 with the polynomial, measured).
+        """
         edges = set(getattr(base, "starts", None) or (0.0,))
         edges.update(a.t0 for a in arcs)
+        held = None
+        if nodes is not None and getattr(base, "starts", None):
+            held = held_values(arcs, np.asarray(base.starts, float), *nodes, lower, upper)
         return cls(base, tuple(arcs), tuple(map(float, lower)), tuple(map(float, upper)),
-                   tuple(sorted(edges)))
+                   tuple(sorted(edges)), held)
+
+    def bound_value(self, j: int, k: int) -> float:
+        """What bound arc ``j`` holds on the base's interval ``k``: its bound, or NaN
+        where the base's polynomial is flown (:func:`held_values`)."""
+        arc = self.arcs[j]
+        if self.held is not None and self.held[j] is not None:
+            return self.held[j][k]
+        return self.lower[arc.control] if arc.kind == "lower" else self.upper[arc.control]
 
     def __call__(self, t: float) -> np.ndarray:
         """Control values at time ``t`` (s); at a jump, the value after it."""
@@ -151,11 +174,36 @@ class ArcControl:
             out = np.clip(out, self.lower, self.upper)
         else:
             out = np.array(base(t), float)
-        for arc in self.arcs:
+        starts = getattr(base, "starts", None) or (0.0,)
+        k = min(max(bisect.bisect_right(starts, mid) - 1, 0), len(starts) - 1)
+        for j, arc in enumerate(self.arcs):
             if arc.kind != "interior" and arc.t0 <= mid <= arc.t1:
-                out[arc.control] = (self.lower[arc.control] if arc.kind == "lower"
-                                    else self.upper[arc.control])
+                v = self.bound_value(j, k)
+                if not math.isnan(v):
+                    out[arc.control] = v
         return out
 
 
-__all__ = ["Arc", "ArcControl", "control_arcs"]
+def held_values(arcs: Sequence[Arc], starts: np.ndarray, t: np.ndarray, u: np.ndarray,
+                lower, upper) -> tuple[tuple[float, ...] | None, ...]:
+    """Per arc (None for an interior one) and per base interval (from ``starts``; the last
+    ends at the last of the collocation times ``t``): NaN where the interval lies wholly
+    inside the bound arc (the base's own polynomial, clipped, is flown there: the
+    solution's control, whose values an interior-point NLP leaves some 1e-6 of the range
+    inside a weakly active bound), the bound where it holds part of the arc (an interval
+    with a switch in it, where the polynomial cannot follow the jump).  ``u`` and the
+    bounds are not needed beyond the arc's kind; they are accepted for the signature's
+    sake."""
+    t = np.asarray(t, float)
+    ends = np.append(starts[1:], t.max() if t.size else starts[-1])
+    out: list[tuple[float, ...] | None] = []
+    for arc in arcs:
+        if arc.kind == "interior":
+            out.append(None)
+            continue
+        c = arc.control
+        bound = float(lower[c] if arc.kind == "lower" else upper[c])
+        tol = 1e-9 * max(abs(arc.t1), 1.0)
+        whole = (starts >= arc.t0 - tol) & (ends <= arc.t1 + tol)
+        out.append(tuple(float("nan") if w else bound for w in whole))
+    return tuple(out)

@@ -128,7 +128,7 @@ def arc_control(base, a: Assessment) -> ArcControl:
     """The control of a solved level with its bound arcs held exactly (for re-simulation)."""
     pr = a.tr.problem
     arcs = control_arcs(a.nodes.t, a.nodes.u, pr.u_lower, pr.u_upper, a.switches, a.nodes.tf)
-    return ArcControl.build(base, arcs, pr.u_lower, pr.u_upper)
+    return ArcControl.build(base, arcs, pr.u_lower, pr.u_upper, nodes=(a.nodes.t, a.nodes.u))
 
 
 __all__ = ["Assessment", "arc_control", "assess"]
