@@ -108,6 +108,16 @@ def test_the_orbit_is_reached_and_the_rocket_equation_holds(preset):
 
 
 
+
+def test_a_throttle_on_the_air_phase_keeps_working(preset):
+    """With the scramjet throttled (vehicle.propulsion.throttle_min) the air phase keeps the
+    throttle on its upper bound, weakly active: the optimum is the preset's, certified (the
+    re-simulation flies the solution's throttle inside the bound arc, not the bound)."""
+    case = load_case("to-orbit", ["vehicle.propulsion.throttle_min=0.5"])
+    sol = _certified(sstopt.solve(case))
+    assert sol.objective == pytest.approx(preset[1].objective, abs=1e-7)
+    assert sol.checks["resim_max_scaled_error"] < 1e-4
+
 @pytest.mark.slow
 def test_the_1976_atmosphere_flies_to_orbit_certified():
     """With the U.S. 1976 atmosphere (the standard's thermosphere above 86 km) the to-orbit

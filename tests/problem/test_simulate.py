@@ -77,6 +77,39 @@ def test_bound_arcs_hold_the_bound_exactly():
     np.testing.assert_allclose(r.y[0], [exact(v) for v in t], atol=1e-9)
 
 
+
+def test_a_bound_arc_flies_the_solutions_control_inside_whole_intervals():
+    """u = 1 - 1e-3 t (a weakly active upper bound 1, the values a little inside it, as an
+    interior-point NLP leaves them) on three intervals, an upper arc over [0, 3) ending
+    inside the third: the two whole intervals fly the polynomial, the third holds the bound
+    up to the arc's end and flies the polynomial after; x is the integral in closed form,
+    and the bound held everywhere misses it by the 1e-3 t the solution's control differs."""
+    from sstopt.solvers.arcs import Arc, ArcControl
+
+    pr = lq_free_start()
+    poly = ((-1e-3, 1.0), (-1e-3, 1.0 - 1e-3), (-1e-3, 1.0 - 2e-3))
+    base = PiecewisePolynomialControl((0.0, 1.0, 2.0), (poly,), (0.0,), (1.0,))
+    arcs = [Arc(0, 0.0, 2.5, "upper"), Arc(0, 2.5, 3.0, "interior")]
+    t_nodes = np.linspace(0.0, 3.0, 13)
+    u_nodes = np.atleast_2d(1.0 - 1e-3 * t_nodes)
+    c = ArcControl.build(base, arcs, (0.0,), (1.0,), nodes=(t_nodes, u_nodes))
+    assert np.isnan(c.bound_value(0, 0)) and np.isnan(c.bound_value(0, 1))
+    assert c.bound_value(0, 2) == 1.0
+    r = integrate_piecewise(pr, c, [0.0], 3.0, [1.0, 2.0, 2.5, 3.0], 1e-12, 1e-12, [1.0])
+    assert r is not None and r.success
+
+    def f(t):   # the integral of 1 - 1e-3 s
+        return t - 5e-4 * t * t
+
+    exact = [f(1.0), f(2.0), f(2.0) + 0.5, f(2.0) + 0.5 + f(3.0) - f(2.5)]
+    np.testing.assert_allclose(r.y[0], exact, atol=1e-10)
+    # the same values at the same times through solve_ivp's path (ArcControl.__call__)
+    np.testing.assert_allclose([c(0.5)[0], c(2.2)[0], c(2.7)[0]],
+                               [1.0 - 5e-4, 1.0, 1.0 - 2.7e-3], atol=1e-15)
+    held = ArcControl.build(base, arcs, (0.0,), (1.0,))          # no nodes: the bound
+    r2 = integrate_piecewise(pr, held, [0.0], 3.0, [2.0], 1e-12, 1e-12, [1.0])
+    assert abs(r2.y[0][0] - 2.0) < 1e-10
+
 def test_ascent_matches_solve_ivp(baseline_solution):
     """The check's re-simulation: CVODES against scipy's DOP853 at tight tolerances."""
     s = baseline_solution

@@ -8,7 +8,10 @@ re-simulation with it misses the final state by far more than the
 discretisation error.  :func:`control_arcs` splits the horizon at the
 detected switching times (:func:`sstopt.solvers.mesh.switch_times`) into
 arcs, each on a bound or interior; :class:`ArcControl` holds the control
-exactly at its bound on a bound arc and uses the solution's polynomials on
+exactly at its bound on a bound arc's mesh intervals that contain a switch
+(built without the solution's nodes: on the whole arc), flies the solution's
+clipped polynomials on the arc's other intervals (there they follow the bound
+without a jump, and hold the values the NLP left a little inside it) and on
 an interior arc.  Its :attr:`ArcControl.starts` lists every time where it may
 jump (mesh knots and switches), so that
 :meth:`sstopt.solution.Solution.resimulate` integrates piece by piece and

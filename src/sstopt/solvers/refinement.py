@@ -8,7 +8,7 @@ switching times of the control (from the switching function, see
 (:func:`sstopt.solvers.certificate.certify`) and the mesh to solve next
 (:func:`sstopt.solvers.mesh.refine_mesh`), with the singular arcs of the control
 smoothed on it (:mod:`sstopt.solvers.singular_mesh`).  :func:`arc_control` turns the
-switches into the control that re-simulation flies (bounds held exactly).
+switches into the control that re-simulation flies (bounds held across the switches).
 """
 
 from __future__ import annotations
@@ -125,7 +125,8 @@ def singular_arcs_of(pr, nodes: NodeData, sigma, knots) -> list[tuple]:
 
 
 def arc_control(base, a: Assessment) -> ArcControl:
-    """The control of a solved level with its bound arcs held exactly (for re-simulation)."""
+    """The control of a solved level with its bound arcs held across the switches (for
+    re-simulation: :meth:`sstopt.solvers.arcs.ArcControl.build`)."""
     pr = a.tr.problem
     arcs = control_arcs(a.nodes.t, a.nodes.u, pr.u_lower, pr.u_upper, a.switches, a.nodes.tf)
     return ArcControl.build(base, arcs, pr.u_lower, pr.u_upper, nodes=(a.nodes.t, a.nodes.u))
