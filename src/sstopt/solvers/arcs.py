@@ -123,10 +123,9 @@ class ArcControl:
         arc holds its bound only on the base's intervals that contain one of its ends,
         and flies the base's clipped polynomial on the intervals wholly inside it
         (:func:`held_values`): an interior-point NLP leaves a control on a weakly active
-        bound some 1e-6 of its range inside, and a flight whose excess thrust is a small
-        part of its thrust, re-simulated at the bound instead, drifts from the states
-        that control produced (1.6e-4 of the energy's scale over a 248 s ascent against
-        9e-9 with the polynomial, measured).
+        bound a little inside it, and a trajectory sensitive to that control,
+        re-simulated at the bound instead, drifts from the states that control produced
+        (docs/problems.md, "Multi-phase problems").
         """
         edges = set(getattr(base, "starts", None) or (0.0,))
         edges.update(a.t0 for a in arcs)

@@ -175,8 +175,8 @@ class MultiPhaseDirect:
                 if not retries or not resim_failed(verified, o):
                     break
                 # The estimate is met but the re-simulation through the links disagrees:
-                # local errors add up (a long coast amplifies an early phase's), as in the
-                # single-phase refinement: go on against a tenfold tighter estimate.
+                # local errors add up (a long later phase amplifies an early phase's), as
+                # in the single-phase refinement: go on against a tenfold tighter estimate.
                 retries -= 1
                 ropt = dataclasses.replace(ropt, tol=ropt.tol / 10.0)
                 found = _assess(tr, res, ropt, cert)
