@@ -36,6 +36,22 @@ def test_each_key_sets_its_option():
     assert solver_options(IndirectOptions, custom) == IndirectOptions()   # no key sets them
 
 
+
+def test_the_node_and_memory_budgets_are_keys_that_end_a_solve_with_the_reason():
+    case = load_case("baseline", ["solver.max_nodes=70", "solver.memory_limit_mb=512"])
+    o = case.solver_options(DirectOptions)
+    assert o.refinement.max_nodes == 70 and o.memory_limit_mb == 512.0
+    import sstopt  # noqa: PLC0415
+
+    sol = sstopt.solve(case, method="direct")
+    assert sol.status == "not_converged" and "node guard (70 points" in sol.message
+    small = load_case("baseline", ["solver.memory_limit_mb=0.5"])
+    sol = sstopt.solve(small, method="direct")
+    assert sol.status == "not_converged" and "memory_limit_mb (0.5 MB" in sol.message
+    for bad in ("solver.max_nodes=0", "solver.memory_limit_mb=0"):
+        with pytest.raises(ConfigError, match=bad.partition("=")[0]):
+            load_case("baseline", [bad])
+
 def test_a_case_gives_the_options_of_its_solver_section():
     case = load_case("baseline", ["solver.screen_intervals=10", "solver.max_refinements=3"])
     o = case.solver_options(DirectOptions)

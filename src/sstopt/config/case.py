@@ -171,6 +171,12 @@ class SolverOptions:
     time_limit_s : float
         Wall-time budget of one direct solve, s: past it the solve ends
         ``not_converged`` with the best answer found and the reason.
+    max_nodes : int
+        Node budget: the refinement builds no mesh of more collocation points per
+        phase (it ends ``not_converged`` with the last level's answer and the reason).
+    memory_limit_mb : float
+        Memory budget of one NLP, MB: no mesh is built whose NLP the memory estimate
+        puts above it.
     """
 
     alpha_min_deg: float = -15.0
@@ -183,6 +189,8 @@ class SolverOptions:
     max_iter: int = case_default("max_iter")
     resim_tol: float = case_default("resim_tol")
     time_limit_s: float = case_default("time_limit_s")
+    max_nodes: int = case_default("max_nodes")
+    memory_limit_mb: float = case_default("memory_limit_mb")
 
 
 @dataclass(frozen=True)

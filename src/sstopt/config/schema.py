@@ -347,6 +347,11 @@ _EXPLICIT: tuple[KeySpec, ...] = (
     _spec("solver.time_limit_s", F, "s", "wall-time budget of one direct solve: past it the "
           "solve ends not_converged with the best answer found and the reason", 0, 1e7,
           **_OPEN),
+    _spec("solver.max_nodes", I, "1", "node budget: the refinement builds no mesh of more "
+          "collocation points (per phase); reaching it ends the solve not_converged with the "
+          "reason", 1, 10_000_000),
+    _spec("solver.memory_limit_mb", F, "MB", "memory budget of one NLP: no mesh is built "
+          "whose NLP the memory estimate puts above it", 0, 1e9, **_OPEN),
 )
 
 

@@ -33,6 +33,8 @@ CASE_KEYS: dict[str, tuple[str, Any]] = {
     "max_iter": ("max_iter", int),
     "resim_tol": ("tolerances.resim", float),
     "time_limit_s": ("time_limit_s", float),
+    "max_nodes": ("refinement.max_nodes", int),
+    "memory_limit_mb": ("memory_limit_mb", float),
 }
 
 #: Keys whose option holds several values, of which the key gives the first.
