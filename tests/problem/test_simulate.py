@@ -90,11 +90,10 @@ def test_a_bound_arc_flies_the_solutions_control_inside_whole_intervals():
     poly = ((-1e-3, 1.0), (-1e-3, 1.0 - 1e-3), (-1e-3, 1.0 - 2e-3))
     base = PiecewisePolynomialControl((0.0, 1.0, 2.0), (poly,), (0.0,), (1.0,))
     arcs = [Arc(0, 0.0, 2.5, "upper"), Arc(0, 2.5, 3.0, "interior")]
-    t_nodes = np.linspace(0.0, 3.0, 13)
-    u_nodes = np.atleast_2d(1.0 - 1e-3 * t_nodes)
-    c = ArcControl.build(base, arcs, (0.0,), (1.0,), nodes=(t_nodes, u_nodes))
-    assert np.isnan(c.bound_value(0, 0)) and np.isnan(c.bound_value(0, 1))
-    assert c.bound_value(0, 2) == 1.0
+    c = ArcControl.build(base, arcs, (0.0,), (1.0,), tf=3.0)
+    values = c.bound_values(0, 3)
+    assert np.isnan(values[0]) and np.isnan(values[1])
+    assert values[2] == 1.0
     r = integrate_piecewise(pr, c, [0.0], 3.0, [1.0, 2.0, 2.5, 3.0], 1e-12, 1e-12, [1.0])
     assert r is not None and r.success
 
@@ -106,7 +105,7 @@ def test_a_bound_arc_flies_the_solutions_control_inside_whole_intervals():
     # the same values at the same times through solve_ivp's path (ArcControl.__call__)
     np.testing.assert_allclose([c(0.5)[0], c(2.2)[0], c(2.7)[0]],
                                [1.0 - 5e-4, 1.0, 1.0 - 2.7e-3], atol=1e-15)
-    held = ArcControl.build(base, arcs, (0.0,), (1.0,))          # no nodes: the bound
+    held = ArcControl.build(base, arcs, (0.0,), (1.0,))          # no tf: the bound
     r2 = integrate_piecewise(pr, held, [0.0], 3.0, [2.0], 1e-12, 1e-12, [1.0])
     assert abs(r2.y[0][0] - 2.0) < 1e-10
 

@@ -202,7 +202,7 @@ def _pieces(control, edges: np.ndarray, t_in: np.ndarray):
     ends of the stretches, those at ``t_in``.  On a
     bound arc of an :class:`~sstopt.solvers.arcs.ArcControl` the control is what the
     arc holds on that mesh interval (the bound, a constant, or the base polynomial:
-    ``ArcControl.bound_value``); elsewhere
+    ``ArcControl.bound_values``); elsewhere
     the base polynomial of the mesh interval, clipped to the bounds.  None for a control
     without polynomials.
     """
@@ -229,7 +229,7 @@ def _pieces(control, edges: np.ndarray, t_in: np.ndarray):
         if arc.kind == "interior":
             continue
         on = (mid >= arc.t0) & (mid <= arc.t1)
-        value = np.array([control.bound_value(j, kk) for kk in k], float)
+        value = control.bound_values(j, b_starts.size)[k]
         on &= ~np.isnan(value)          # NaN: the base polynomial is flown there
         P[on, arc.control, :] = 0.0
         P[on, arc.control, -1] = value[on]

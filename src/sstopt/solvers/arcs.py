@@ -116,11 +116,12 @@ class ArcControl:
     held: tuple[tuple[float, ...] | None, ...] | None = field(default=None, compare=False)
 
     @classmethod
-    def build(cls, base, arcs: Sequence[Arc], lower, upper, nodes=None) -> ArcControl:
+    def build(cls, base, arcs: Sequence[Arc], lower, upper, tf: float | None = None
+              ) -> ArcControl:
         """Combine ``base`` (which may have its own ``starts``) with the arcs.
 
-        With ``nodes = (t, u)`` (the solution's collocation times and controls) a bound
-        arc holds its bound only on the base's intervals that contain one of its ends,
+        With ``tf`` (s; the end of the base's last interval) a bound arc holds its bound
+        only on the base's intervals that contain one of its ends,
         and flies the base's clipped polynomial on the intervals wholly inside it
         (:func:`held_values`): an interior-point NLP leaves a control on a weakly active
         bound a little inside it, and a trajectory sensitive to that control,
@@ -130,18 +131,19 @@ class ArcControl:
         edges = set(getattr(base, "starts", None) or (0.0,))
         edges.update(a.t0 for a in arcs)
         held = None
-        if nodes is not None and getattr(base, "starts", None):
-            held = held_values(arcs, np.asarray(base.starts, float), *nodes, lower, upper)
+        if tf is not None and getattr(base, "starts", None):
+            held = held_values(arcs, np.asarray(base.starts, float), float(tf), lower, upper)
         return cls(base, tuple(arcs), tuple(map(float, lower)), tuple(map(float, upper)),
                    tuple(sorted(edges)), held)
 
-    def bound_value(self, j: int, k: int) -> float:
-        """What bound arc ``j`` holds on the base's interval ``k``: its bound, or NaN
-        where the base's polynomial is flown (:func:`held_values`)."""
+    def bound_values(self, j: int, n_intervals: int) -> np.ndarray:
+        """What bound arc ``j`` holds on each of the base's ``n_intervals`` intervals: its
+        bound, or NaN where the base's polynomial is flown (:func:`held_values`)."""
         arc = self.arcs[j]
         if self.held is not None and self.held[j] is not None:
-            return self.held[j][k]
-        return self.lower[arc.control] if arc.kind == "lower" else self.upper[arc.control]
+            return np.asarray(self.held[j], float)
+        bound = self.lower[arc.control] if arc.kind == "lower" else self.upper[arc.control]
+        return np.full(n_intervals, bound)
 
     def __call__(self, t: float) -> np.ndarray:
         """Control values at time ``t`` (s); at a jump, the value after it."""
@@ -163,10 +165,11 @@ class ArcControl:
         b = self.starts[piece + 1] if piece + 1 < len(self.starts) else max(end, a)
         mid = 0.5 * (a + b)
         base = self.base
+        starts = getattr(base, "starts", None) or (0.0,)
+        k = min(max(bisect.bisect_right(starts, mid) - 1, 0), len(starts) - 1)
         coefs = getattr(base, "coefficients", None)
         if coefs is not None:
-            k = min(max(bisect.bisect_right(base.starts, mid) - 1, 0), len(base.starts) - 1)
-            s = t - base.starts[k]
+            s = t - starts[k]
             out = np.empty(len(coefs))
             for i, ci in enumerate(coefs):
                 acc = 0.0
@@ -176,28 +179,23 @@ class ArcControl:
             out = np.clip(out, self.lower, self.upper)
         else:
             out = np.array(base(t), float)
-        starts = getattr(base, "starts", None) or (0.0,)
-        k = min(max(bisect.bisect_right(starts, mid) - 1, 0), len(starts) - 1)
         for j, arc in enumerate(self.arcs):
             if arc.kind != "interior" and arc.t0 <= mid <= arc.t1:
-                v = self.bound_value(j, k)
+                v = self.bound_values(j, len(starts))[k]
                 if not math.isnan(v):
                     out[arc.control] = v
         return out
 
 
-def held_values(arcs: Sequence[Arc], starts: np.ndarray, t: np.ndarray, u: np.ndarray,
-                lower, upper) -> tuple[tuple[float, ...] | None, ...]:
-    """Per arc (None for an interior one) and per base interval (from ``starts``; the last
-    ends at the last of the collocation times ``t``): NaN where the interval lies wholly
-    inside the bound arc (the base's own polynomial, clipped, is flown there: the
-    solution's control, whose values an interior-point NLP leaves some 1e-6 of the range
-    inside a weakly active bound), the bound where it holds part of the arc (an interval
-    with a switch in it, where the polynomial cannot follow the jump).  ``u`` and the
-    bounds are not needed beyond the arc's kind; they are accepted for the signature's
-    sake."""
-    t = np.asarray(t, float)
-    ends = np.append(starts[1:], t.max() if t.size else starts[-1])
+def held_values(arcs: Sequence[Arc], starts: np.ndarray, tf: float, lower, upper
+                ) -> tuple[tuple[float, ...] | None, ...]:
+    """Per arc (None for an interior one) and per base interval (from ``starts``, the last
+    ending at ``tf``): NaN where the interval lies wholly inside the bound arc (the base's
+    own polynomial, clipped, is flown there: the solution's control, whose values an
+    interior-point NLP leaves a little inside a weakly active bound), the bound where it
+    holds part of the arc (an interval with a switch in it, where the polynomial cannot
+    follow the jump)."""
+    ends = np.append(starts[1:], tf)
     out: list[tuple[float, ...] | None] = []
     for arc in arcs:
         if arc.kind == "interior":

@@ -129,7 +129,7 @@ def arc_control(base, a: Assessment) -> ArcControl:
     re-simulation: :meth:`sstopt.solvers.arcs.ArcControl.build`)."""
     pr = a.tr.problem
     arcs = control_arcs(a.nodes.t, a.nodes.u, pr.u_lower, pr.u_upper, a.switches, a.nodes.tf)
-    return ArcControl.build(base, arcs, pr.u_lower, pr.u_upper, nodes=(a.nodes.t, a.nodes.u))
+    return ArcControl.build(base, arcs, pr.u_lower, pr.u_upper, tf=a.nodes.tf)
 
 
 __all__ = ["Assessment", "arc_control", "assess"]
