@@ -143,14 +143,24 @@ def smoothing_failures(last: Level, sol: Solution, objective_tol: float) -> list
     if not mesh.singular:
         return []
     pen = float(last.res.penalty)
-    b = mesh.breakpoints * sol.tf
-    sol.checks["singular_smoothing"] = {
-        "arcs": [[i, float(b[ka]), float(b[kb])] for i, ka, kb in mesh.singular],
-        "weight": float(mesh.singular_weight), "penalty": pen}
-    if pen <= objective_tol:
+    sol.checks["singular_smoothing"] = {**smoothing_record(mesh, 0.0, sol.tf), "penalty": pen}
+    return penalty_failures(pen, objective_tol)
+
+
+def smoothing_record(mesh, t0: float, duration: float) -> dict[str, Any]:
+    """``{"arcs": [[control, t_start, t_end]], "weight"}`` of a mesh's smoothed singular
+    arcs, on a clock where the mesh starts at ``t0`` and lasts ``duration`` (s)."""
+    b = t0 + mesh.breakpoints * duration
+    return {"arcs": [[i, float(b[ka]), float(b[kb])] for i, ka, kb in mesh.singular],
+            "weight": float(mesh.singular_weight)}
+
+
+def penalty_failures(penalty: float, objective_tol: float) -> list[Failure]:
+    """The failure of a smoothing penalty above ``objective_tol`` (none at or below it)."""
+    if penalty <= objective_tol:
         return []
     return [Failure("singular_smoothing",
-                    f"the smoothing of the singular arcs adds {pen:.1e} to the objective, "
+                    f"the smoothing of the singular arcs adds {penalty:.1e} to the objective, "
                     f"above refinement.objective_tol ({objective_tol:.0e})",
                     "raise refinement.max_refinements (each level lowers its weight)")]
 

@@ -46,6 +46,7 @@ from ...solution_phases import (
 )
 from ...status import Status
 from ..certificate import grid_hamiltonian
+from ..direct_checks import penalty_failures, smoothing_record
 from ..direct_checks import solution as phase_solution
 from ..options import CertificateOptions
 from ..radau import radau_points
@@ -131,19 +132,11 @@ def smoothing_failures(tr, res, sol: MultiPhaseSolution, ropt) -> list[Failure]:
         return []
     pen = float(res.penalty)
     t0 = tr.t0(res.w)
-    out: dict[str, Any] = {}
-    for n, mesh in marked.items():
-        ph = sol.phases[n]
-        b = t0[n] + mesh.breakpoints * ph.duration
-        out[n] = {"arcs": [[i, float(b[ka]), float(b[kb])] for i, ka, kb in mesh.singular],
-                  "weight": float(mesh.singular_weight)}
-    sol.checks["singular_smoothing"] = {"phases": out, "penalty": pen}
-    if pen <= ropt.objective_tol:
-        return []
-    return [Failure("singular_smoothing",
-                    f"the smoothing of the singular arcs adds {pen:.1e} to the objective, "
-                    f"above refinement.objective_tol ({ropt.objective_tol:.0e})",
-                    "raise refinement.max_refinements (each level lowers its weight)")]
+    sol.checks["singular_smoothing"] = {
+        "phases": {n: smoothing_record(mesh, t0[n], sol.phases[n].duration)
+                   for n, mesh in marked.items()},
+        "penalty": pen}
+    return penalty_failures(pen, ropt.objective_tol)
 
 
 def _assemble(problem, phases, method, res) -> MultiPhaseSolution:
