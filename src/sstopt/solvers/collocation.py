@@ -398,12 +398,10 @@ def _build(pr: OptimalControlProblem, mesh: RadauMesh, *, tol: float, max_iter: 
     g_list = list(blk.rows)
     mayer = pr.objective(blk.xf, blk.tf)
     J = mayer if blk.lagrange is None else mayer + blk.lagrange
-    terms = None
-    if mesh.singular:
-        # the smoothing of the singular arcs (its value is taken off the reported objective)
-        span = np.asarray(pr.u_upper, float) - np.asarray(pr.u_lower, float)
-        terms = singular_mesh.penalty_terms(mesh, lay.idx_u, pr.u_scale, span)
-        J = J + singular_mesh.penalty(w, terms, mesh.singular_weight)
+    # the smoothing of the singular arcs (its value is taken off the reported objective)
+    smoothing, smoothed = singular_mesh.nlp_smoothing(mesh, lay.idx_u, pr, w)
+    if smoothed is not None:
+        J = J + smoothing
     g_boundary = np.zeros(0, int)
     lam_b = sym.sym("lam_b", pr.n_boundary)
     b_term = 0.0
@@ -426,7 +424,7 @@ def _build(pr: OptimalControlProblem, mesh: RadauMesh, *, tol: float, max_iter: 
         problem=pr, mesh=mesh, layout=lay, n_w=lay.n_w, n_g=int(g.shape[0]), build_s=0.0,
         stats={"terminal_gradient": terminal, "compile": compile_info, "ipopt_options": opts,
                "oracle": oracle,
-               "singular_penalties": [] if terms is None else [(terms, mesh.singular_weight)]},
+               "singular_penalties": [] if smoothed is None else [smoothed]},
         g_boundary=g_boundary,
     )
 

@@ -246,5 +246,19 @@ def penalty(w: Any, terms: tuple[np.ndarray, np.ndarray, np.ndarray, int], weigh
     return weight * ca.sumsqr(ca.mtimes(M, w))
 
 
+
+def nlp_smoothing(mesh: RadauMesh, idx_u: np.ndarray, problem, w: Any
+                  ) -> tuple[Any, tuple | None]:
+    """The smoothing an NLP on ``mesh`` carries: ``(P at the symbols w, (terms, weight))``,
+    or ``(0, None)`` for a mesh without singular arcs; ``problem`` gives the controls'
+    bounds and scales (``u_lower``, ``u_upper``, ``u_scale``), ``idx_u`` their indices in
+    ``w``.  The pair is what :meth:`Transcription.solve` takes off the objective."""
+    if not mesh.singular:
+        return 0.0, None
+    span = np.asarray(problem.u_upper, float) - np.asarray(problem.u_lower, float)
+    terms = penalty_terms(mesh, idx_u, problem.u_scale, span)
+    return penalty(w, terms, mesh.singular_weight), (terms, mesh.singular_weight)
+
 __all__ = ["DETECT_SWITCHING", "FIRST_WEIGHT", "MIN_INTERIOR_POINTS", "PENALTY_SHARE",
+           "nlp_smoothing",
            "ON_BOUND", "detect", "mark", "next_weight", "SMOOTH_DEGREE", "penalty", "penalty_terms"]

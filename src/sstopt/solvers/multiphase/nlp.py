@@ -314,12 +314,11 @@ def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph
     # the smoothing of each phase's singular arcs (taken off the reported objective)
     penalties = []
     for n in order:
-        m = meshes[n]
-        if m.singular:
-            span = np.asarray(forms[n].u_upper, float) - np.asarray(forms[n].u_lower, float)
-            terms = singular_mesh.penalty_terms(m, layouts[n].idx_u, forms[n].u_scale, span)
-            J = J + singular_mesh.penalty(w, terms, m.singular_weight)
-            penalties.append((terms, m.singular_weight))
+        smoothing, smoothed = singular_mesh.nlp_smoothing(meshes[n], layouts[n].idx_u,
+                                                          forms[n], w)
+        if smoothed is not None:
+            J = J + smoothing
+            penalties.append(smoothed)
     knots = [r for n in order for r in blocks[n].knot_rows]
     g = ca.vertcat(*rows, g_ends, *knots)
     oracle = ca.Function("nlp", [w, p], [J, g], ["x", "p"], ["f", "g"])
