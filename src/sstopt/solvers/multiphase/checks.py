@@ -66,7 +66,7 @@ def verify(problem: MultiPhaseProblem, levels, method: str, o, stop: str = ""
     """The solution of the last level with every check, its status and message."""
     key, tr, res, _m = levels[-1]
     cert, ropt = o.certificate, o.refinement
-    found = {n: assess(v, res, ropt, cert, smooth_singular=True) for n, v in tr.views.items()}
+    found = assess_phases(tr, res, ropt, cert)
     t0 = tr.t0(res.w)
     phases: dict[str, PhaseSolution] = {}
     for n, a in found.items():
@@ -119,6 +119,12 @@ def verify(problem: MultiPhaseProblem, levels, method: str, o, stop: str = ""
                         f"the optimum does not fly it (raise duration_lower if it must be "
                         f"flown).")
     return sol
+
+
+def assess_phases(tr, res, ropt, cert) -> dict:
+    """Every phase of a solved level assessed, its singular arcs smoothed on the next mesh
+    (the NLP carries each phase's smoothing: :mod:`sstopt.solvers.singular_mesh`)."""
+    return {n: assess(v, res, ropt, cert, smooth_singular=True) for n, v in tr.views.items()}
 
 
 def smoothing_failures(tr, res, sol: MultiPhaseSolution, ropt) -> list[Failure]:

@@ -36,7 +36,6 @@ from ..direct_checks import guess_from
 from ..interpolate import INTERPOLATE_MAX_ERROR
 from ..options import DirectOptions
 from ..radau import RadauMesh
-from ..refinement import assess
 from ..verdict import standard_failures
 from . import checks
 from .nlp import MultiPhaseTranscription, transcribe
@@ -165,7 +164,7 @@ class MultiPhaseDirect:
                 stop = (f"IPOPT stopped with {res.return_status} on "
                         f"{_intervals(tr)} intervals")
                 break
-            found = _assess(tr, res, ropt, cert)
+            found = checks.assess_phases(tr, res, ropt, cert)
             change = (abs(res.objective - levels[-2][2].objective) if len(levels) > 1
                       else math.inf)
             total = sum(v.mesh.intervals for v in tr.views.values())
@@ -179,7 +178,7 @@ class MultiPhaseDirect:
                 # in the single-phase refinement: go on against a tenfold tighter estimate.
                 retries -= 1
                 ropt = dataclasses.replace(ropt, tol=ropt.tol / 10.0)
-                found = _assess(tr, res, ropt, cert)
+                found = checks.assess_phases(tr, res, ropt, cert)
                 verified = None
             if any(a.next_mesh is None for a in found.values()):
                 stop = ("the next mesh would exceed the node guard (DirectOptions.refinement "
@@ -201,12 +200,6 @@ class MultiPhaseDirect:
                                 if k is not None and r.success}
         sol.info[NLP_MESHES] = [m for _k, _t, _r, m in levels]
         return sol
-
-
-def _assess(tr: MultiPhaseTranscription, res, ropt, cert) -> dict:
-    """Every phase of a solved level assessed, its singular arcs smoothed on the next mesh
-    (the NLP carries each phase's smoothing: :mod:`sstopt.solvers.singular_mesh`)."""
-    return {n: assess(v, res, ropt, cert, smooth_singular=True) for n, v in tr.views.items()}
 
 
 def resim_failed(sol: MultiPhaseSolution, o: DirectOptions) -> bool:
