@@ -26,7 +26,6 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 #: Bottom and top of this module's atmosphere, km geometric.  The top: atomic hydrogen, left
 #: out, has under 2.5e-4 of the mass density below it (module docstring).
@@ -93,6 +92,12 @@ def temperature(z_km):
     return T, dT
 
 
+def _cumtrapz(y, x):
+    """Cumulative trapezoid integral of ``y`` over ``x``, starting at 0 (scipy's
+    ``cumulative_trapezoid``, which the solve path does not import: tests/test_imports.py)."""
+    return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(x))])
+
+
 def _transport(species: str, z):
     """The transport term ``v_i / (D_i + K)`` of eq. 37, 1/km."""
     Q, U, W = TRANSPORT[species]
@@ -123,7 +128,7 @@ def number_densities(step_km: float = 0.02) -> tuple[np.ndarray, dict[str, np.nd
                  K_EDDY * np.exp(1.0 - 400.0 / np.maximum(400.0 - (z - 95.0)**2, 1e-300)))
     K = np.where(z < 115.0, K, 0.0)
     y_n2 = g * M_mean / (R_STAR * T)
-    n = {"N2": N_86["N2"] * (T_86 / T) * np.exp(-cumulative_trapezoid(y_n2, z, initial=0.0))}
+    n = {"N2": N_86["N2"] * (T_86 / T) * np.exp(-_cumtrapz(y_n2, z))}
     for s in ("O", "O2", "Ar", "He"):
         nb = n["N2"] if s in ("O", "O2") else n["N2"] + n["O"] + n["O2"]
         D = DIFF_A[s] / nb * (T / 273.15)**DIFF_B[s]
@@ -133,7 +138,7 @@ def number_densities(step_km: float = 0.02) -> tuple[np.ndarray, dict[str, np.nd
                                                    + ALPHA[s] * R_STAR * dT / g)
         free = (g * MOLAR_MASS[s] + ALPHA[s] * R_STAR * dT) / (R_STAR * T)
         y = np.where(z < 115.0, mixed, free) + _transport(s, z)
-        n[s] = N_86[s] * (T_86 / T) * np.exp(-cumulative_trapezoid(y, z, initial=0.0))
+        n[s] = N_86[s] * (T_86 / T) * np.exp(-_cumtrapz(y, z))
     return z, n
 
 
