@@ -37,3 +37,9 @@ def baseline_solution():
 def heat_limited_solution():
     """The baseline with Q(tf) <= 2.48e5 BTU/ft^2."""
     return solve(load_case("baseline", [f"mission.heat_load_max_BTU_ft2={HEAT_LIMIT}"]))
+
+
+@pytest.fixture(scope="session")
+def to_orbit_solution():
+    """The to-orbit preset (air-breathing ascent, rocket burn, coast, insertion), direct."""
+    return solve(load_case("to-orbit"))

@@ -38,9 +38,9 @@ def test_forced_switch_at_the_seeds_end_point_is_the_seeds_problem():
 
 
 @pytest.fixture(scope="module")
-def preset():
-    case = load_case("to-orbit")
-    return case, _certified(sstopt.solve(case))     # the case's problem has phases: direct
+def preset(to_orbit_solution):
+    # the case's problem has phases: direct (the session's solve, shared with the figures)
+    return load_case("to-orbit"), _certified(to_orbit_solution)
 
 
 def _inertial(case, x):
