@@ -145,18 +145,68 @@ def test_time_labels_inside_the_axes_and_off_the_paths(captured, baseline_soluti
     for text, box in time_labels:
         assert _inside(frame, box), text
         assert _hits(box, pts) == 0, text
-    # "t = 0 s" is beside the common start, not by the dive
-    start = ax.transData.transform([[paths[0][0][0], paths[0][1][0]]])[0]
+    # "t = 0 s" is beside the common start (within the 20-point reach of the first
+    # offsets tried), not by the dive (its mark, t = 50 s, is 1.5 times as far at least)
+    from sstopt.report.labels import _box_distance
+
+    first = next(iter(sols.values()))
+    start, dive = ax.transData.transform([[np.interp(t, first.t, paths[0][0]),
+                                           np.interp(t, first.t, paths[0][1])]
+                                          for t in (0.0, 50.0)])
     (zero,) = [b for t, b in time_labels if t == "t = 0 s"]
-    gap = np.hypot(max(zero.x0 - start[0], 0, start[0] - zero.x1),
-                   max(zero.y0 - start[1], 0, start[1] - zero.y1))
-    assert gap < 25.0
+    gap = _box_distance(zero, start[None, :])[0]
+    assert gap < 20.0 * fig.dpi / 72.0
+    assert _box_distance(zero, dive[None, :])[0] > 1.5 * gap
     if which == "fig10":           # contour labels cover neither a path nor a time label
         contour = [(t, b) for t, b in texts if (t, b) not in time_labels]
         assert len(contour) >= 6
         for text, box in contour:
             assert _hits(box, pts) == 0, text
             assert not any(box.overlaps(b) for _, b in time_labels), text
+
+
+@pytest.mark.parametrize("which", ["seed", "to-orbit"])
+def test_fig10_time_labels_off_the_contours(captured, baseline_solution,
+                                            heat_limited_solution, to_orbit_solution,
+                                            tmp_path, which):
+    """Issue 24, item 5: no time label on a contour line or a contour label ("t = 0 s"
+    sat on the heating-rate and dynamic-pressure lines by the start), and each still
+    beside its own mark."""
+    import numpy as np
+    from matplotlib.contour import ContourSet
+    from matplotlib.path import Path
+    from matplotlib.text import Annotation
+
+    sols = ({"unconstrained": baseline_solution, "limited": heat_limited_solution}
+            if which == "seed" else to_orbit_solution)
+    trajectory.fig10_altitude_mach(sols, tmp_path / "f.png")
+    fig = captured[0]
+    renderer = fig.canvas.get_renderer()
+    ax = fig.axes[0]
+    sets = [c for c in ax.collections if isinstance(c, ContourSet)]
+    assert len(sets) >= 3                           # energy, dynamic pressure, heating rate
+    # the drawn contour lines in pixels, as matplotlib's own polylines (inline labels cut)
+    lines = [Path(c.get_transform().transform(p.vertices), p.codes)
+             for c in sets for p in c.get_paths() if len(p.vertices)]
+    contour_labels = [t.get_window_extent(renderer) for c in sets for t in c.labelTexts]
+    assert contour_labels
+    marks = np.vstack([ax.transData.transform(np.column_stack([ln.get_xdata(),
+                                                               ln.get_ydata()]))
+                       for ln in ax.get_lines() if ln.get_linestyle() in ("None", "none")])
+    labels = [a for a in ax.texts if isinstance(a, Annotation)]
+    assert any(a.get_text() == "t = 0 s" for a in labels) and len(labels) >= 5
+    near_px = 30.0 * fig.dpi / 72.0 + 1.0           # the farthest offset tried, 30 points
+    for ann in labels:
+        box = ann.get_window_extent(renderer)
+        inner = box.padded(-1.0)                    # a pixel of antialiasing is no overlap
+        assert not any(line.intersects_bbox(inner, filled=False) for line in lines), (
+            ann.get_text())
+        assert not any(box.overlaps(b) for b in contour_labels), ann.get_text()
+        own = ax.transData.transform(np.asarray(ann.xy, float)[None, :])[0]
+        assert np.any(np.all(np.isclose(marks, own, atol=0.5), axis=1))    # labels a mark
+        gap = np.hypot(max(box.x0 - own[0], 0.0, own[0] - box.x1),
+                       max(box.y0 - own[1], 0.0, own[1] - box.y1))
+        assert gap <= near_px, ann.get_text()
 
 
 def _labels_read_as_their_own(fig) -> None:

@@ -6,9 +6,12 @@ final layout, so a figure must be laid out before it calls them
 
 - :func:`place_label` puts a short annotation (a time mark's "t = 50 s")
   beside its point, at the first of :data:`LABEL_OFFSETS` where the label
-  covers no plotted line, no label placed before and no text of the axes,
+  covers no plotted line (a curve's or a contour's), no label placed before
+  (a contour's inline labels included) and no text of the axes,
   lies wholly inside the axes and is nearer to its point than to the other
-  points of its series; when no offset is free, at the one that covers least.
+  points of its series; when none of them is free (among close contour
+  lines), at the nearest free place of :data:`FAR_OFFSETS`, a finer ring of
+  places around the point; when no place is free, at the one that covers least.
 - :func:`label_contours` gives each level of a contour set one inline label
   at the point of its line farthest from the plotted lines and the labels
   already on the axes (``clabel``'s own choice ignores them: a contour label
@@ -21,10 +24,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
+from matplotlib.contour import ContourSet
 from matplotlib.lines import Line2D
-from matplotlib.transforms import Bbox
+from matplotlib.path import Path
+from matplotlib.transforms import Bbox, Transform
 
-__all__ = ["LABEL_OFFSETS", "label_contours", "place_label"]
+__all__ = ["FAR_OFFSETS", "LABEL_OFFSETS", "label_contours", "place_label"]
 
 #: Offsets (points) tried in turn for a label, with its alignment: right, below right,
 #: above right, left, above, below, further out; a label takes the first that is free.
@@ -36,6 +42,26 @@ LABEL_OFFSETS: tuple[tuple[tuple[float, float], str, str], ...] = (
     ((-12, -18), "right", "center"), ((-12, 16), "right", "center"),
     ((0, 20), "center", "bottom"), ((0, -20), "center", "top"),
 )
+
+
+def _ring_offsets(radii: Sequence[float], n_angles: int
+                  ) -> tuple[tuple[tuple[float, float], str, str], ...]:
+    """Offsets (points) at ``n_angles`` directions on each of ``radii``, nearest first, each
+    with the alignment that keeps the label on the far side of its point."""
+    out = []
+    for r in radii:
+        for a in np.linspace(0.0, 2.0 * np.pi, n_angles, endpoint=False):
+            c, s = float(np.cos(a)), float(np.sin(a))
+            ha = "left" if c > 0.38 else "right" if c < -0.38 else "center"
+            va = "center" if ha != "center" else "bottom" if s > 0 else "top"
+            out.append(((round(r * c, 2), round(r * s, 2)), ha, va))
+    return tuple(out)
+
+
+#: Offsets (points) tried, nearest first, when none of :data:`LABEL_OFFSETS` is free: 24
+#: directions on rings out to 30 points (about four label heights at 7 pt), so that a label
+#: among close contour lines finds a gap between them.
+FAR_OFFSETS = _ring_offsets((8.0, 12.0, 16.0, 20.0, 25.0, 30.0), 24)
 
 #: Spacing of the points sampled along each plotted line, pixels: finer than a label's
 #: height (about 9 px at 7 pt and 100 dpi), so that a line crossing a label is seen.
@@ -60,8 +86,13 @@ _AMBIGUOUS_PENALTY = 1.0e3
 AMBIGUITY_RATIO = 1.5
 
 
-def _line_points(ax: Axes) -> np.ndarray:
-    """Display coordinates of points every :data:`SAMPLE_SPACING_PX` along ``ax``'s lines."""
+def _line_points(ax: Axes, *, contours: bool = True) -> np.ndarray:
+    """Display coordinates of points every :data:`SAMPLE_SPACING_PX` along ``ax``'s lines.
+
+    The lines are the axes' :class:`~matplotlib.lines.Line2D` (a marker-only one gives
+    its markers) and, with ``contours``, the drawn lines of its line collections and
+    unfilled contour sets (each piece of a path on its own: no points across its gaps).
+    """
     chunks = []
     for line in ax.get_lines():
         if not line.get_visible() or not isinstance(line, Line2D):
@@ -75,7 +106,21 @@ def _line_points(ax: Axes) -> np.ndarray:
         else:
             pts = _densify(line.get_transform().transform(xy))
         chunks.append(pts[np.all(np.isfinite(pts), axis=1)])
+    if contours:
+        for coll in ax.collections:
+            if (not coll.get_visible() or getattr(coll, "filled", False)
+                    or not isinstance(coll, LineCollection | ContourSet)):
+                continue
+            chunks += [_path_points(path, coll.get_transform()) for path in coll.get_paths()]
     return np.concatenate(chunks) if chunks else np.empty((0, 2))
+
+
+def _path_points(path: Path, transform: Transform) -> np.ndarray:
+    """Display points every :data:`SAMPLE_SPACING_PX` along ``path`` drawn with ``transform``,
+    each of its pieces (matplotlib's polylines of it: split at its moves, closed where
+    it closes) densified on its own."""
+    pieces = [_densify(p) for p in path.to_polygons(transform, closed_only=False) if len(p)]
+    return np.concatenate(pieces) if pieces else np.empty((0, 2))
 
 
 def _densify(pts: np.ndarray) -> np.ndarray:
@@ -135,24 +180,29 @@ def place_label(ax: Axes, text: str, xy: Sequence[float], *, color,
     own = ax.transData.transform(np.asarray(xy, float).reshape(1, 2))[0]
     others = (ax.transData.transform(np.asarray(rivals, float).reshape(-1, 2))
               if len(rivals) else np.empty((0, 2)))
+    px_per_pt = ax.figure.dpi / 72.0
+    style = {"fontsize": fontsize, "color": color, "annotation_clip": False}
+    at_point: dict[tuple[str, str], Bbox] = {}   # the label's box without offset, by alignment
     best, best_cost = None, None
-    for (dx, dy), ha, va in LABEL_OFFSETS:
-        ann = ax.annotate(text, xy, textcoords="offset points", xytext=(dx, dy),
-                          fontsize=fontsize, color=color, ha=ha, va=va, annotation_clip=False)
-        ann.set_in_layout(False)
-        box = ann.get_window_extent(renderer)
+    for (dx, dy), ha, va in LABEL_OFFSETS + FAR_OFFSETS:
+        if (ha, va) not in at_point:
+            probe = ax.annotate(text, xy, textcoords="offset points", xytext=(0, 0),
+                                ha=ha, va=va, **style)
+            at_point[ha, va] = probe.get_window_extent(renderer)
+            probe.remove()
+        box = at_point[ha, va].translated(dx * px_per_pt, dy * px_per_pt)
         pad = box.expanded(1.06, 1.15)
         cost = (_OUTSIDE_PENALTY * (not _contains(frame, box))
                 + _LABEL_PENALTY * sum(pad.overlaps(o) for o in texts) + _covered(pad, pts)
                 + _AMBIGUOUS_PENALTY * _ambiguous(box, own, others))
         if best_cost is None or cost < best_cost:
-            if best is not None:
-                best.remove()
-            best, best_cost = ann, cost
-        else:
-            ann.remove()
+            best, best_cost = ((dx, dy), ha, va), cost
         if cost == 0:
             break
+    (dx, dy), ha, va = best
+    ann = ax.annotate(text, xy, textcoords="offset points", xytext=(dx, dy), ha=ha, va=va,
+                      **style)
+    ann.set_in_layout(False)
 
 
 def _box_distance(box: Bbox, pts: np.ndarray) -> np.ndarray:
@@ -195,15 +245,13 @@ def label_contours(ax: Axes, cs, fmt: Callable[[float], str], *, fontsize: float
     """
     renderer = ax.figure.canvas.get_renderer()
     frame = ax.get_window_extent(renderer)
-    obstacles = _line_points(ax)
+    obstacles = _line_points(ax, contours=False)
     boxes = _text_boxes(ax, renderer)
     to_data = ax.transData.inverted()
     chosen: list[np.ndarray] = []
     levels, where = [], []
     for level, path in zip(cs.levels, cs.get_paths(), strict=False):
-        if not len(path.vertices):
-            continue
-        pts = _densify(ax.transData.transform(path.vertices))
+        pts = _path_points(path, ax.transData)
         keep = ((pts[:, 0] > frame.x0 + margin_px) & (pts[:, 0] < frame.x1 - margin_px)
                 & (pts[:, 1] > frame.y0 + margin_px) & (pts[:, 1] < frame.y1 - margin_px))
         pts = pts[keep]
