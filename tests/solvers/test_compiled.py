@@ -15,7 +15,7 @@ import pytest
 from sstopt.ascent import ascent_problem
 from sstopt.config.loader import load_case
 from sstopt.problem.brachistochrone import brachistochrone_problem as brachistochrone
-from sstopt.solvers import compiled
+from sstopt.solvers import background, compiled
 from sstopt.solvers.collocation import RadauMesh, clear_cache, transcribe
 
 pytestmark = pytest.mark.skipif(compiled.compiler_identity(compiled.compiler()) is None,
@@ -101,7 +101,7 @@ def test_compiled_and_symbolic_optima_identical(cache):
 
 def test_async_queues_and_background_compiles(cache, monkeypatch):
     started = []
-    monkeypatch.setattr(compiled, "_spawn_worker", started.append)
+    monkeypatch.setattr(background, "_spawn_worker", started.append)
     pr = brachistochrone()
     mesh = RadauMesh.uniform(3, 3)
     tr = transcribe(pr, mesh, compile_mode="async")
@@ -149,7 +149,7 @@ def test_compiler_identity_is_remembered_by_the_compiler_files_stamp(cache, monk
 
 def test_an_nlp_too_large_to_pay_back_is_not_queued(cache, monkeypatch):
     started = []
-    monkeypatch.setattr(compiled, "_spawn_worker", started.append)
+    monkeypatch.setattr(background, "_spawn_worker", started.append)
     monkeypatch.setattr(compiled, "COMPILE_MAX_BYTES", 1000)
     info = transcribe(brachistochrone(), RadauMesh.uniform(3, 3),
                       compile_mode="async").stats["compile"]
@@ -166,7 +166,7 @@ def _dead_pid() -> int:
 
 
 def test_a_job_whose_owners_have_gone_is_dropped_unrun(cache, monkeypatch):
-    monkeypatch.setattr(compiled, "_spawn_worker", lambda module: None)
+    monkeypatch.setattr(background, "_spawn_worker", lambda module, *args: None)
     tr = transcribe(brachistochrone(), RadauMesh.uniform(3, 3), compile_mode="async")
     key = tr.stats["compile"]["key"]
     queue = cache / "queue"
@@ -174,18 +174,97 @@ def test_a_job_whose_owners_have_gone_is_dropped_unrun(cache, monkeypatch):
     assert owner.exists()
     owner.rename(queue / f"{key}.{_dead_pid()}.owner")     # the asking process has exited
     ran = []
-    compiled.drain(queue, cache / "compiling.lock", lambda job, alive: ran.append(job))
+    background.drain(queue, cache / "compiling.lock", lambda job, alive: ran.append(job))
     assert ran == []
     assert not list(queue.iterdir())
     assert not compiled.object_path(key).exists()
 
 
 def test_the_worker_runs_at_idle_priority():
-    code = ("import os; from sstopt.solvers import compiled; compiled.lower_priority(); "
+    code = ("import os; from sstopt.solvers import background; background.lower_priority(); "
             "print(os.sched_getscheduler(0) == os.SCHED_IDLE or os.nice(0) == 19)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, timeout=60)
     assert out.stdout.strip() == "True"
+
+
+def test_a_job_is_promoted_once_its_symbolic_solves_have_cost_what_compiling_does(
+        cache, monkeypatch):
+    """The accounting of :func:`compiled.note_use`, and the two workers' shares of the queue."""
+    started = []
+    monkeypatch.setattr(background, "_spawn_worker", lambda *a: started.append(a))
+    info = transcribe(brachistochrone(), RadauMesh.uniform(3, 3),
+                      compile_mode="async").stats["compile"]
+    key, queue = info["key"], cache / "queue"
+    assert started == [("sstopt.solvers.compiled",)]
+    cost = background.compile_cost_s(info["size"])
+    assert cost > background.COMPILE_S_FIXED
+    # solves whose savings (SAVED_FRACTION of their CPU) stay below the cost: idle priority
+    assert not compiled.note_use(info, 0.9 * cost / compiled.SAVED_FRACTION)
+    assert not background.promoted(queue, key) and len(started) == 1
+    ran = []
+    assert compiled.note_use(info, 0.2 * cost / compiled.SAVED_FRACTION)   # now it pays
+    assert info["promoted"] and background.promoted(queue, key)
+    assert started[-1] == ("sstopt.solvers.compiled", "--pays")
+    assert background.pays_lock(cache / "compiling.lock").exists()
+    assert not compiled.note_use(info, 100.0)                              # once only
+    # the idle worker leaves a promoted job alone (not dropped), the other one runs it
+    background.drain(queue, cache / "compiling.lock", lambda job, alive: ran.append("idle"))
+    assert ran == [] and (queue / f"{key}.casadi").exists()
+    background.drain(queue, background.pays_lock(cache / "compiling.lock"),
+                     lambda job, alive: ran.append(alive()), pays=True)
+    assert ran == [True] and not list(queue.iterdir())
+
+
+_SLOW_CC = """#!/bin/sh
+if [ "$1" = --version ]; then echo 'slowcc 1'; exit 0; fi
+echo $$ >> {log}
+sleep 120
+"""
+
+
+def _policy(pid: int) -> int:
+    return os.sched_getscheduler(pid)
+
+
+def test_the_workers_share_the_callers_session_and_a_promoted_job_leaves_idle_priority(
+        cache, monkeypatch):
+    """The workers and compilers: their own process group, the caller's session (a new session
+    is a new scheduling autogroup, which SCHED_IDLE does not yield to); a promoted job is taken
+    from the idle compiler and compiled at the normal priority."""
+    log = cache / "cc.pids"
+    cc = cache / "slowcc"
+    cc.write_text(_SLOW_CC.format(log=log))
+    cc.chmod(0o755)
+    monkeypatch.setenv("SSTOPT_CC", str(cc))
+    compiled.compiler_identity.cache_clear()
+    lock = cache / "compiling.lock"
+    try:
+        info = transcribe(brachistochrone(), RadauMesh.uniform(3, 3),
+                          compile_mode="async").stats["compile"]
+        assert info["queued"]
+        assert _wait_for(lambda: log.exists() and log.read_text().strip(), 120)
+        idle_cc = int(log.read_text().split()[0])
+        worker = int(lock.read_text())
+        for pid in (worker, idle_cc):
+            assert os.getsid(pid) == os.getsid(0)               # the caller's session
+            assert os.getpgid(pid) == pid != os.getpgid(0)      # a group of its own
+            assert _policy(pid) == os.SCHED_IDLE
+        monkeypatch.setattr(background, "COMPILE_S_FIXED", 0.0)
+        monkeypatch.setattr(background, "COMPILE_S_PER_CHAR", 0.0)
+        assert compiled.note_use(info, 1.0)
+        assert _wait_for(lambda: len(log.read_text().split()) == 2, 120)
+        pays_cc = int(log.read_text().split()[1])
+        assert _wait_for(lambda: _gone(idle_cc), 30)           # the idle compile was dropped
+        assert _policy(pays_cc) == os.SCHED_OTHER
+        assert os.getsid(pays_cc) == os.getsid(0) and os.getpgid(pays_cc) == pays_cc
+        assert (cache / "queue" / f"{info['key']}.casadi").exists()
+    finally:
+        for f in (cache / "queue").glob("*.owner"):
+            f.unlink()                                          # no owner: the workers stop
+        assert _wait_for(lambda: not lock.exists(), 30)
+        assert _wait_for(lambda: not background.pays_lock(lock).exists(), 30)
+        compiled.compiler_identity.cache_clear()
 
 
 _OWNER = """
@@ -213,7 +292,7 @@ def _gone(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return True
-    return compiled._start_time(pid) is None
+    return background._start_time(pid) is None
 
 
 def test_the_compiler_stops_when_the_last_process_that_asked_has_gone(cache):
@@ -238,7 +317,7 @@ def test_the_compiler_stops_when_the_last_process_that_asked_has_gone(cache):
         cc_pid, cc1_pid = int(mark.read_text()), int(child.read_text())
         owners[0].stdin.close()
         owners[0].wait(timeout=60)
-        time.sleep(3 * compiled.OWNER_POLL_S + 0.5)
+        time.sleep(3 * background.OWNER_POLL_S + 0.5)
         assert worker.poll() is None and not _gone(cc_pid)      # the other owner still waits
         assert not _gone(cc1_pid)
         owners[1].stdin.close()

@@ -146,3 +146,30 @@ def test_a_repeated_point_is_answered_from_the_last_call(cache, monkeypatch):
         setup.with_inputs(x0=np.asarray(setup.arg("x0")) + 1e-6)
     moved.residual(z)
     assert calls == ["rJ", "r"]
+
+
+def test_an_object_published_meanwhile_is_taken_up_by_the_running_shooter(cache, monkeypatch):
+    """A queued function switches to its compiled object once it exists, with the same numbers;
+    its symbolic calls are accounted, and promote the job once they have cost its compilation."""
+    from sstopt.solvers import background
+
+    started = []
+    monkeypatch.setattr(background, "_spawn_worker", lambda *a: started.append(a))
+    monkeypatch.setenv("SSTOPT_COMPILE", "async")
+    setup = _setup(steps=8)
+    z = np.array([-0.3, -0.1, 0.05, 1.0])[:setup.layout.n_z]
+    r_symbolic = setup.residual(z)
+    r_other = setup.residual(z + 2e-3)
+    info = setup.shooter.native_info["r"]
+    assert info["queued"] and not info["compiled"] and info["size"] > 0
+    assert started == [("sstopt.solvers.indirect.native",)]
+    monkeypatch.setattr(background, "COMPILE_S_FIXED", 0.0)
+    monkeypatch.setattr(background, "COMPILE_S_PER_CHAR", 0.0)
+    np.testing.assert_array_equal(setup.residual(z + 1e-3), setup.residual(z + 1e-3))
+    assert info["promoted"] and started[-1] == ("sstopt.solvers.indirect.native", "--pays")
+    native._worker(pays=True)                 # what the promoted jobs' worker runs
+    assert (cache / f"{info['key']}.so").exists() and not list(cache.glob("*.casadi"))
+    np.testing.assert_array_equal(setup.residual(z), r_symbolic)   # taken up after this call
+    assert info["compiled"] and not info["queued"]
+    assert setup.shooter._functions["r"] is not setup.shooter._symbolic("r")
+    np.testing.assert_array_equal(setup.residual(z + 2e-3), r_other)   # compiled, same numbers

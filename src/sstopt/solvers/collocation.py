@@ -206,9 +206,10 @@ class Transcription:
         if start == "primal-dual":
             args.update(lam_x0=lam_w0, lam_g0=lam_g0)
         solver = self._solver(start, tol, wall_time)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = solver(**args)
         elapsed = time.perf_counter() - t0
+        compiled.note_use(self.stats["compile"], time.process_time() - c0)   # symbolic: pays?
         st = solver.stats()
         if st["return_status"] == "NonIpopt_Exception_Thrown":
             # CasADi caught a SIGINT/SIGTERM (KeyboardInterruptException) and stopped

@@ -31,13 +31,12 @@ Modes (``SSTOPT_COMPILE`` or the ``mode`` argument)
     background, filled at once: the "warm" state of the benchmarks).
 
 The background compiler
-    It runs at the idle scheduling class (:func:`lower_priority`: it gets a
-    core only when no solve wants it, so it never slows the run that asked),
-    takes the queued jobs oldest first, and compiles a job only while one of
-    the processes that asked for it (its *owners*, ``<key>.<pid>.owner`` in
-    the queue) is alive: a job whose owners have all gone is dropped (its
-    compiler is stopped), and the worker exits when no job with a live owner
-    is left.  A later process that needs the NLP asks again.
+    :mod:`sstopt.solvers.background`: the queued NLPs are compiled at the idle
+    scheduling class (never slowing the run that asked), oldest first, and only
+    while a process that asked for them lives; an NLP whose symbolic solves in
+    one process have cost what compiling it would have saved
+    (:func:`note_use`, called by each solve) is compiled next at the normal
+    priority.  A later process that needs the NLP asks again.
 
 Environment
     ``SSTOPT_CACHE_DIR`` (default ``$XDG_CACHE_HOME/sstopt`` or
@@ -52,7 +51,6 @@ import hashlib
 import json
 import os
 import shutil
-import signal
 import sys
 import tempfile
 import time
@@ -62,6 +60,8 @@ from pathlib import Path
 import casadi as ca
 
 from ..io import atomic_write_text
+from . import background
+from .background import Abandoned
 
 #: Version of the cache layout and key recipe; bump to invalidate every object.
 FORMAT = "1"
@@ -75,9 +75,6 @@ CFLAGS = ("-O1", "-fPIC", "-shared")
 #: Modes accepted by :func:`nlpsol` and ``SSTOPT_COMPILE``.
 MODES = ("off", "cached", "async", "sync", "fill")
 
-#: A background compile lock older than this is taken as left by a dead process, s.
-STALE_LOCK_S = 900.0
-
 #: Largest serialized NLP graph (``casadi.Function.serialize()``, characters) that
 #: "async" mode queues for compilation.  Compiling costs about 1.5 s of CPU plus 6 s per
 #: million characters (2 s up to 200 k, 5.6 s at 680 k, 17 s and 660 MB of compiler
@@ -87,14 +84,6 @@ STALE_LOCK_S = 900.0
 #: 3 s to compile), not the fine meshes of one case's refinement
 #: (benchmarks/bench_compile_pays.py).
 COMPILE_MAX_BYTES = 400_000
-
-#: How often a background compile checks that an owner of its job is still alive, s.
-OWNER_POLL_S = 0.2
-
-
-class Abandoned(Exception):
-    """Every process that asked for a background job has gone: the job is dropped."""
-
 
 def cache_dir() -> Path:
     """The cache directory: ``$SSTOPT_CACHE_DIR``, else ``$XDG_CACHE_HOME/sstopt``."""
@@ -280,57 +269,10 @@ def cc_command(c_file: Path, out: Path) -> list[str]:
     return [shutil.which(compiler()) or compiler(), *CFLAGS, str(c_file), "-o", str(out), "-lm"]
 
 
-def run_compiler(cmd: list[str], alive: Callable[[], bool] | None = None,
-                 timeout: float = 3600.0) -> None:
-    """Run the compiler ``cmd``; stop it and raise :class:`Abandoned` once ``alive()`` fails.
-
-    Parameters
-    ----------
-    cmd : list of str
-        The command (:func:`cc_command`).
-    alive : callable, optional
-        Polled every :data:`OWNER_POLL_S` while the compiler runs (the background
-        worker's "does any owner of this job live"); None: run to the end.
-    timeout : float
-        Wall seconds before the compiler is stopped (``subprocess.TimeoutExpired``).
-
-    Raises
-    ------
-    subprocess.CalledProcessError
-        The compiler failed.
-    """
-    import subprocess  # noqa: PLC0415  (only to run the compiler: not on a solve's path)
-
-    if alive is None:
-        subprocess.run(cmd, check=True, capture_output=True, timeout=timeout)
-        return
-    # its own process group: the driver's children (cc1, as, ld) are stopped with it (killing
-    # the driver alone left cc1 compiling, orphaned, after its owners had gone)
-    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
-    t_end = time.monotonic() + timeout
-    try:
-        while proc.poll() is None:
-            if not alive():
-                raise Abandoned(" ".join(cmd))
-            if time.monotonic() > t_end:
-                raise subprocess.TimeoutExpired(cmd, timeout)
-            time.sleep(OWNER_POLL_S)
-    finally:
-        if proc.poll() is None:
-            try:
-                os.killpg(proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                proc.kill()
-            proc.wait()
-    if proc.returncode:
-        raise subprocess.CalledProcessError(proc.returncode, cmd)
-
-
 def _compile_one(serialized: str, so: Path, alive: Callable[[], bool] | None = None) -> None:
     """Generate the C of the NLP's functions, compile it, publish ``so`` atomically.
 
-    ``alive`` as :func:`run_compiler` (checked again between generating and compiling).
+    ``alive`` as :func:`~.background.run_compiler` (checked again between generating and compiling).
     """
     so.parent.mkdir(parents=True, exist_ok=True)
     oracle = ca.Function.deserialize(serialized)
@@ -346,7 +288,7 @@ def _compile_one(serialized: str, so: Path, alive: Callable[[], bool] | None = N
         out = Path(tmp) / "nlp.so"
         if alive is not None and not alive():
             raise Abandoned(so.name)
-        run_compiler(cc_command(c_file, out), alive)
+        background.run_compiler(cc_command(c_file, out), alive)
         meta = {"c_source_sha256": hashlib.sha256(c_file.read_bytes()).hexdigest(),
                 "casadi": ca.__version__, "compiler": compiler_identity(compiler()),
                 "flags": list(CFLAGS), "format": FORMAT,
@@ -358,162 +300,23 @@ def _compile_one(serialized: str, so: Path, alive: Callable[[], bool] | None = N
 def _enqueue(key: str, serialized: str) -> bool:
     """Queue the oracle for the background compiler; start it unless one runs."""
     root = cache_dir()
-    return enqueue(root / "queue", root / "compiling.lock", key, serialized, __name__)
+    return background.enqueue(root / "queue", root / "compiling.lock", key, serialized,
+                              __name__)
 
 
-def enqueue(queue: Path, lock: Path, key: str, serialized: str, worker: str) -> bool:
-    """Queue a serialized function as job ``key``; start the background worker unless one runs.
+#: Fraction of the CPU of a symbolic IPOPT solve that the compiled functions save (45 %
+#: less IPOPT CPU: :data:`CFLAGS`); :func:`note_use` promotes an NLP's compilation with it.
+SAVED_FRACTION = 0.45
 
-    Parameters
-    ----------
-    queue : Path
-        Folder of the jobs (``<key>.casadi``, written atomically).
-    lock : Path
-        The worker's lock file: one younger than :data:`STALE_LOCK_S` means a
-        worker runs and will take the job.
-    key : str
-        The job's name (its object's cache key).
-    serialized : str
-        ``casadi.Function.serialize()`` of the function to compile.
-    worker : str
-        The module the worker runs (``python -m worker``, niced, detached, with
-        this process's cache directory); it calls :func:`drain`.
 
-    Returns
-    -------
-    bool
-        False when the cache cannot be written or the worker cannot start (the
-        caller then stays symbolic).
+def note_use(info: dict, cpu_s: float) -> bool:
+    """Account a symbolic solve of ``cpu_s`` CPU seconds of the NLP :func:`prepare` queued.
 
-    Notes
-    -----
-    This process is recorded as an owner of the job (``<key>.<pid>.owner``,
-    holding the process's start time, so that a reused pid is not taken for
-    it) before the job is written: the worker compiles a job only while an
-    owner lives (:func:`drain`).
+    Once the compiled functions would have saved, over this process's solves of the
+    NLP, what compiling them costs, its compilation moves to the normal priority
+    (:func:`sstopt.solvers.background.note_use`); True when this solve did that.
     """
-    try:
-        queue.mkdir(parents=True, exist_ok=True)
-        pid = os.getpid()
-        atomic_write_text(queue / f"{key}.{pid}.owner", _start_time(pid) or "")
-        job = queue / f"{key}.casadi"
-        if not job.exists():
-            atomic_write_text(job, serialized)
-        if lock.exists() and time.time() - lock.stat().st_mtime < STALE_LOCK_S:
-            return True
-        lock.unlink(missing_ok=True)
-        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-    except FileExistsError:
-        return True                           # another process just started a worker
-    except OSError:
-        return False                          # read-only or full cache: stay symbolic
-    os.close(fd)
-    try:
-        _spawn_worker(worker)
-    except OSError:
-        lock.unlink(missing_ok=True)
-        return False
-    return True
-
-
-def _spawn_worker(module: str) -> None:
-    """Start ``python -m module`` niced and detached (it stops when its jobs' owners have gone)."""
-    import subprocess  # noqa: PLC0415  (only to start the compiler: not on a solve's path)
-
-    cmd = [sys.executable, "-m", module]
-    if shutil.which("nice"):
-        cmd = ["nice", "-n", "19", *cmd]     # leave the cores to the solves
-    subprocess.Popen(cmd, env={**os.environ, "SSTOPT_CACHE_DIR": str(cache_dir())},
-                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                     stderr=subprocess.DEVNULL, start_new_session=True, close_fds=True)
-
-
-def lower_priority() -> None:
-    """Put this process (and the compilers it starts) in the idle scheduling class.
-
-    ``SCHED_IDLE`` (Linux) runs it only on a core no other process wants, so a
-    background compile never takes CPU from a solve; elsewhere ``nice 19``.
-    """
-    try:
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-    except (AttributeError, OSError):
-        try:
-            os.nice(19)
-        except OSError:
-            pass
-
-
-def _start_time(pid: int) -> str | None:
-    """Start time of process ``pid`` (``/proc/<pid>/stat`` field 22); None if gone or a zombie."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except (OSError, IndexError):
-        return None
-    return None if fields[0] in ("Z", "X") else fields[19]
-
-
-def _alive(pid: int, start: str) -> bool:
-    """Whether process ``pid`` runs and is the one that started at ``start`` ("" : not known)."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        pass                                  # exists, owned by another user
-    if not Path("/proc/self/stat").exists():
-        return True                           # no /proc: the pid's existence is all we know
-    now = _start_time(pid)
-    return now is not None and (not start or now == start)
-
-
-def live_owners(queue: Path, key: str) -> int:
-    """How many owners of job ``key`` are alive; the files of dead owners are removed."""
-    n = 0
-    for f in queue.glob(f"{key}.*.owner"):
-        try:
-            pid, start = int(f.name.split(".")[1]), f.read_text().strip()
-        except (ValueError, OSError):
-            pid, start = 0, ""
-        if pid > 0 and _alive(pid, start):
-            n += 1
-        else:
-            f.unlink(missing_ok=True)
-    return n
-
-
-def _forget(queue: Path, job: Path) -> None:
-    """Remove ``job`` and its owner files."""
-    job.unlink(missing_ok=True)
-    for f in queue.glob(f"{job.stem}.*.owner"):
-        f.unlink(missing_ok=True)
-
-
-def drain(queue: Path, lock: Path, run_job: Callable[[Path, Callable[[], bool]], None]) -> None:
-    """The background worker's loop: ``run_job(job, alive)`` for every owned job, oldest first.
-
-    A job none of whose owners lives is dropped unrun; ``run_job`` compiles one
-    job (or marks it failed) and raises :class:`Abandoned` when ``alive()``
-    (some owner of the job lives) turns false meanwhile.  The job file is then
-    removed, the lock kept fresh (and holding this process's pid) while jobs
-    remain, and removed at the end: the worker exits when no owned job is left.
-    """
-    try:
-        lock.write_text(f"{os.getpid()}\n")
-        while True:
-            jobs = sorted(queue.glob("*.casadi"), key=lambda p: p.stat().st_mtime)
-            job = next((j for j in jobs if live_owners(queue, j.stem)), None)
-            for orphan in jobs[:jobs.index(job) if job else len(jobs)]:
-                _forget(queue, orphan)           # every owner gone: nobody waits for it
-            if job is None:
-                break
-            lock.touch()
-            try:
-                run_job(job, lambda job=job: live_owners(queue, job.stem) > 0)
-            except Abandoned:
-                pass
-            _forget(queue, job)
-    finally:
-        lock.unlink(missing_ok=True)
+    return background.note_use(info, cpu_s, SAVED_FRACTION)
 
 
 def _compile_job(job: Path, alive: Callable[[], bool]) -> None:
@@ -529,12 +332,17 @@ def _compile_job(job: Path, alive: Callable[[], bool]) -> None:
         so.with_suffix(".failed").write_text("compile failed\n")
 
 
-def _drain_queue() -> None:
-    """Background compiler: compile every queued NLP, one at a time, then exit."""
+def _drain_queue(pays: bool = False) -> None:
+    """Compile every queued NLP of one kind, one at a time, then return.
+
+    ``pays``: the promoted NLPs (:func:`note_use`), else the others; the body of the
+    background workers (:func:`sstopt.solvers.background.worker_main`).
+    """
     root = cache_dir()
-    drain(root / "queue", root / "compiling.lock", _compile_job)
+    lock = root / "compiling.lock"
+    background.drain(root / "queue", background.pays_lock(lock) if pays else lock,
+                     _compile_job, pays=pays)
 
 
 if __name__ == "__main__":
-    lower_priority()
-    _drain_queue()
+    background.worker_main(sys.argv[1:], _drain_queue)

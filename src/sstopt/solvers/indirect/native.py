@@ -42,7 +42,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from .. import compiled
+from .. import background, compiled
 
 __all__ = ["FORMAT", "NAMES", "compile_sync", "lookup", "object_key", "shooter_key"]
 
@@ -116,7 +116,7 @@ def lookup(name: str, material: str, build, *, key: str | None = None,
                 compile_sync(okey, build(name))
                 info["compile_s"] = time.perf_counter() - t0
             else:
-                info["queued"] = _compile_async(okey, build(name))
+                info["queued"] = _compile_async(okey, build(name), info)
         except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
             # a cache that cannot compile never stops the solve: it stays symbolic
             info["reason"] = f"compilation failed: {str(exc).splitlines()[0]}"
@@ -144,28 +144,61 @@ def _write_source(key: str, fn: ca.Function, directory: Path) -> Path:
 def compile_sync(key: str, fn: ca.Function, alive=None) -> Path:
     """Compile ``fn`` (object key ``key``) now; the object is published atomically.
 
-    ``alive`` as :func:`sstopt.solvers.compiled.run_compiler` (the background worker's).
+    ``alive`` as :func:`sstopt.solvers.background.run_compiler` (the background worker's).
     """
     root = _root()
     root.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=root, prefix=".build-", ignore_cleanup_errors=True) as tmp:
         c_file = _write_source(key, fn, Path(tmp))
         obj = Path(tmp) / f"{key}.so"
-        compiled.run_compiler(compiled.cc_command(c_file, obj), alive)
+        background.run_compiler(compiled.cc_command(c_file, obj), alive)
         os.replace(obj, root / f"{key}.so")
     return root / f"{key}.so"
 
 
-def _compile_async(key: str, fn: ca.Function) -> bool:
+def _compile_async(key: str, fn: ca.Function, info: dict) -> bool:
     """Queue ``fn`` (serialized) for the background worker; start the worker unless one runs.
 
-    The worker (``python -m sstopt.solvers.indirect.native``, niced, one at a
-    time; :func:`sstopt.solvers.compiled.enqueue`) generates the C of every
+    The worker (``python -m sstopt.solvers.indirect.native``, at idle priority, one
+    at a time; :func:`sstopt.solvers.background.enqueue`) generates the C of every
     queued function and compiles it, so that the solve in hand pays only the
-    serialization.
+    serialization.  ``info`` gets the job's ``key`` and ``size`` (for :func:`note_use`).
     """
     root = _root()
-    return compiled.enqueue(root, root / "compiling.lock", key, fn.serialize(), __name__)
+    serialized = fn.serialize()
+    info.update(key=key, size=len(serialized))
+    return background.enqueue(root, root / "compiling.lock", key, serialized, __name__)
+
+
+#: Fraction of a symbolic shooting function's CPU that its compiled object saves (the
+#: compiled functions run 4-6x faster: the module docstring).
+SAVED_FRACTION = 0.75
+
+
+def note_use(info: dict, cpu_s: float) -> bool:
+    """Account ``cpu_s`` of a symbolic evaluation of the function :func:`lookup` queued.
+
+    Its compilation moves to the normal priority once the compiled function would have
+    saved, over this process's evaluations, what compiling it costs
+    (:func:`sstopt.solvers.background.note_use`); True when this call did that.
+    """
+    return background.note_use(info, cpu_s, SAVED_FRACTION)
+
+
+def upgrade(name: str, info: dict) -> ca.Function | None:
+    """The compiled function ``name`` once a queued object has been published, else None."""
+    key = info.get("key")
+    if info.get("compiled") or not info.get("queued") or key is None:
+        return None
+    so = _root() / f"{key}.so"
+    if not so.exists():
+        return None
+    try:
+        fn = ca.external(f"shoot_{name}", str(so))
+    except RuntimeError:
+        return None
+    info.update(compiled=True, queued=False)
+    return fn
 
 
 def _compile_job(job: Path, alive) -> None:
@@ -175,18 +208,20 @@ def _compile_job(job: Path, alive) -> None:
     try:
         if not (root / f"{key}.so").exists():
             compile_sync(key, ca.Function.deserialize(job.read_text()), alive)
-    except compiled.Abandoned:
+    except background.Abandoned:
         raise
     except Exception:                         # noqa: BLE001 - a failed compile stays symbolic
         (root / f"{key}.failed").write_text("compile failed\n")
 
 
-def _worker() -> None:
-    """Background worker: compile every queued function, oldest first, then exit."""
+def _worker(pays: bool = False) -> None:
+    """Compile every queued function of one kind (promoted or not), oldest first, then return."""
     root = _root()
-    compiled.drain(root, root / "compiling.lock", _compile_job)
+    lock = root / "compiling.lock"
+    background.drain(root, background.pays_lock(lock) if pays else lock, _compile_job, pays=pays)
 
 
 if __name__ == "__main__":
-    compiled.lower_priority()
-    _worker()
+    import sys
+
+    background.worker_main(sys.argv[1:], _worker)

@@ -456,6 +456,21 @@ class Shooter:
             self._functions[name] = fn
         return fn
 
+    def _call(self, name: str, *args):
+        """``self._function(name)(*args)``; a symbolic call is accounted (:func:`.native.note_use`)
+        and the compiled object taken up as soon as the background worker has published it."""
+        fn = self._function(name)
+        info = self.native_info.get(name, {})
+        if not info.get("queued"):
+            return fn(*args)
+        c0 = time.process_time()
+        out = fn(*args)
+        native.note_use(info, time.process_time() - c0)
+        compiled_fn = native.upgrade(name, info)
+        if compiled_fn is not None:
+            self._functions[name] = compiled_fn
+        return out
+
     @property
     def key_material(self) -> str:
         """What determines the shooting graph: the serialized step and start-control
@@ -488,7 +503,7 @@ class Shooter:
     def residual(self, z: np.ndarray, args: Sequence[Any]) -> np.ndarray:
         """Scaled shooting residuals at the unknowns ``z`` (see :meth:`residual_names`)."""
         last = self._last_rj.get(z, args)
-        return last[0] if last is not None else np.asarray(self._function("r")(z, *args)).ravel()
+        return last[0] if last is not None else np.asarray(self._call("r", z, *args)).ravel()
 
     def residual_jacobian(self, z: np.ndarray, args: Sequence[Any]
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -497,7 +512,7 @@ class Shooter:
         last = self._last_rj.get(z, args)
         if last is not None:
             return last
-        r, J, JL = self._function("rJ")(z, *args)
+        r, J, JL = self._call("rJ", z, *args)
         return self._last_rj.put(z, args, (np.asarray(r).ravel(), np.asarray(J),
                                            np.asarray(JL).ravel()))
 
@@ -512,7 +527,7 @@ class Shooter:
         lay = self.layout
         nx = lay.n_x
         M, n_seg = lay.segments, lay.steps // lay.segments
-        r, Y, A, a0, L, T_sw = (np.asarray(v) for v in self._function("traj")(z, *args))
+        r, Y, A, a0, L, T_sw = (np.asarray(v) for v in self._call("traj", z, *args))
         S = np.asarray(lay.scales, float)
         x0 = np.asarray(args[1], float).ravel()
         ts, xs, ls, us, sw = [], [], [], [], []
