@@ -6,12 +6,15 @@ Each round runs, one after the other, fresh processes of ``sstopt reproduce
 ``cold``
     an empty compile cache (``SSTOPT_CACHE_DIR`` a new folder, the default
     ``async`` mode): what a newcomer's first run costs;
+``second``
+    the cache that this round's ``cold`` run left (what its background compiler built
+    while the run lasted): a newcomer's second run;
 ``warm``
     a cache holding what the default mode compiles in the background
     (filled once beforehand with ``SSTOPT_COMPILE=fill``, or ``--warm-cache
     DIR``): every later run;
-``cold-old``, ``warm-old``
-    with ``--old-src DIR``, the same two runs of another source tree (e.g. a
+``cold-old``, ``second-old``, ``warm-old``
+    with ``--old-src DIR``, the same three runs of another source tree (e.g. a
     worktree of main before a change: ``DIR/src``), in the same rounds.  A tree
     without the ``fill`` mode gets its warm cache from ``SSTOPT_COMPILE=sync``
     (everything compiled, the large NLPs too), or ``--old-warm-cache DIR``.
@@ -48,6 +51,9 @@ from _common import bytecode_as_installed, finish
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 TICK = os.sysconf("SC_CLK_TCK")
+
+#: The modules the background compilers run (``python -m ...``).
+WORKER_MODULES = {b"sstopt.solvers.compiled", b"sstopt.solvers.indirect.native"}
 
 
 def _cache_processes(cache: str) -> list[int]:
@@ -87,17 +93,22 @@ def _run(env: dict, jobs: int) -> tuple[float, float, float]:
                                  "--jobs", str(jobs), "--quiet"], env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         own.add(proc.pid)
+        background: set[int] = set()
         while proc.poll() is None:
-            for pid in _cache_processes(cache):
+            for pid in sorted(_cache_processes(cache)):     # parents before their children
                 if pid in own:
                     continue
                 try:      # the run's pool workers are its children: counted in its CPU
                     ppid = int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+                    argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
                 except (OSError, IndexError, ValueError):
                     continue
-                if ppid in own:
+                # a background compiler is started by a pool worker but never waited for:
+                # its CPU (and its compilers') is not in the run's, whoever its parent is
+                if ppid in own and pid not in background and not WORKER_MODULES & set(argv):
                     own.add(pid)
                     continue
+                background.add(pid)
                 cpu = _cpu_of(pid)
                 if cpu is not None:
                     seen[pid] = max(cpu, seen.get(pid, 0.0))
@@ -162,12 +173,19 @@ def main() -> None:
                 warm = str(Path(tmp) / f"warm{suffix}")
                 _fill(src, warm, args.jobs, base)
             kinds[f"cold{suffix}"] = (src, None)
+            kinds[f"second{suffix}"] = (src, "cold")       # the cache the cold run left
             kinds[f"warm{suffix}"] = (src, warm)
         res: dict[str, dict[str, list[float]]] = {
             k: {"wall": [], "cpu": [], "bg_cpu": [], "left": [], "load": []} for k in kinds}
         for r in range(rounds):
+            left_by: dict[str, str] = {}
             for kind, (src, cache) in kinds.items():
+                suffix = kind.removeprefix("cold").removeprefix("second").removeprefix("warm")
+                if cache == "cold":
+                    cache = left_by[suffix]
                 cache = cache or tempfile.mkdtemp(prefix=f"cache_{kind}_{r}_", dir=tmp)
+                if kind.startswith("cold"):
+                    left_by[suffix] = cache
                 env = {**base, "PYTHONPATH": src, "SSTOPT_CACHE_DIR": cache,
                        "SSTOPT_COMPILE": "async"}
                 load = os.getloadavg()[0]
@@ -191,10 +209,13 @@ def main() -> None:
               f"{sum(res[k]['left']):5d} {min(loads):4.1f}-{max(loads):4.1f}")
     ratios = {}
     for suffix in trees:
-        c, w = med[f"cold{suffix}"], med[f"warm{suffix}"]
-        ratios[suffix or "new"] = {"wall": c["wall"] / w["wall"], "cpu": c["cpu"] / w["cpu"]}
-        print(f"cold{suffix} / warm{suffix}: {c['cpu'] / w['cpu']:.2f} (CPU), "
-              f"{c['wall'] / w['wall']:.2f} (wall)")
+        w = med[f"warm{suffix}"]
+        for first in ("cold", "second"):
+            c = med[f"{first}{suffix}"]
+            ratios[f"{first}{suffix or '-new'}"] = {"wall": c["wall"] / w["wall"],
+                                                     "cpu": c["cpu"] / w["cpu"]}
+            print(f"{first}{suffix} / warm{suffix}: {c['cpu'] / w['cpu']:.2f} (CPU), "
+                  f"{c['wall'] / w['wall']:.2f} (wall)")
     finish({"rounds": rounds, "jobs": args.jobs, "runs": res, "medians": med,
             "cold_over_warm": ratios}, args.json, "first run")
 

@@ -2,16 +2,17 @@
 
 A :class:`~.shooter.Shooter` evaluates three functions: the residuals ``r``,
 the residuals with their Jacobian ``rJ`` (forward AD through the whole RK4
-integration) and the trajectory ``traj``.  In CasADi's virtual machine the
-Jacobian of the 600-step baseline costs about 13 residual evaluations; as
-machine code the three run 4-6x faster, with the same numbers (the same
-expression graph, no fast-math).  Building the symbolic Jacobian also costs
-about 0.1 s per process, which a cache hit skips.
+integration, one sweep in ``n_z + 1`` directions) and the trajectory ``traj``.
+In CasADi's virtual machine the Jacobian of the 600-step baseline costs about
+nine residual evaluations; as machine code the three run 4-6x faster, with the
+same numbers (the same expression graph, no fast-math).  Building the symbolic
+Jacobian also costs a few hundredths of a second per process, which a cache hit
+skips.
 
 Cache key
     ``sha256`` of :data:`FORMAT`, the CasADi version, the compiler's identity
-    and flags (:mod:`sstopt.solvers.compiled`), the source of
-    :mod:`.shooter` and the shooter's ``key_material``: the serialized RK4
+    and flags (:mod:`sstopt.solvers.compiled`), the sources of
+    :mod:`.shooter` and :mod:`.layout` and the shooter's ``key_material``: the serialized RK4
     step function (canonical system and control law included), the
     start-control function, the Hamiltonian and terminal functions that the
     residuals use, and the layout.  The shooter's graph is built from exactly
@@ -52,7 +53,8 @@ FORMAT = "1"
 #: The shooter functions, by their short names (one object each, compiled when first used).
 NAMES = ("r", "rJ", "traj")
 
-_SHOOTER_SOURCE = Path(__file__).with_name("shooter.py")
+#: The sources the shooting graph is built by (hashed into every key).
+_SHOOTER_SOURCES = tuple(Path(__file__).with_name(f) for f in ("shooter.py", "layout.py"))
 
 
 def _root() -> Path:
@@ -63,7 +65,7 @@ def shooter_key(material: str, cc_identity: str) -> str:
     """The shooter's key from its ``key_material`` (see the module docstring)."""
     h = hashlib.sha256()
     for part in (FORMAT, ca.__version__, cc_identity, " ".join(compiled.CFLAGS),
-                 _SHOOTER_SOURCE.read_text(), material):
+                 *(f.read_text() for f in _SHOOTER_SOURCES), material):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()

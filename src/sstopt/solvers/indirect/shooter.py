@@ -38,7 +38,6 @@ from __future__ import annotations
 import hashlib
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -49,6 +48,7 @@ from . import native
 from .control import SX_OPTIONS, least_hamiltonian, newton_control
 from .hamiltonian import Canonical
 from .last_call import LastCall
+from .layout import ShootingLayout
 
 __all__ = ["INPUT_NAMES", "ShootingLayout", "Shooter", "clear_cache", "shooter_for"]
 
@@ -57,107 +57,6 @@ SWITCH_ITERATIONS = 4
 
 #: Names of the numeric inputs of every shooting call after the unknowns ``z``.
 INPUT_NAMES: tuple[str, ...] = ("p", "x0", "target", "L", "lo", "hi", "a_guess", "ds", "u_ref")
-
-
-# ----------------------------------------------------------------------
-# Layout of the shooting problem
-# ----------------------------------------------------------------------
-@dataclass(frozen=True)
-class ShootingLayout:
-    """Structure of one shooting problem (what is known, free and unknown).
-
-    Parameters
-    ----------
-    mode : {"time", "stop"}
-        Independent variable: normalised time, or the stopping state.
-    stop : int or None
-        Index of the stopping state (mode "stop").
-    fixed : tuple of int
-        States with a prescribed final value (their target is a residual);
-        in mode "stop" with a given ``L`` the stopping state is not listed.
-    free : tuple of int
-        States with a free final value (transversality is a residual).
-    L_free : bool
-        Whether ``L`` (tf, or the stopping value) is an unknown.
-    steps : int
-        Runge-Kutta steps over the whole trajectory.
-    segments : int
-        Shooting segments (1 = single shooting).
-    newton_per_stage : int
-        Newton iterations for the control at each Runge-Kutta stage.
-    newton_start : int
-        Newton iterations for the control at the start of each segment.
-    newton_guess : int
-        Newton iterations from the guess's control at the end of each step
-        (0: no guess candidate, the control is carried from the previous step).
-    control_step_max : float
-        Largest Newton step of the control per iteration (control units).
-    scales : tuple of float
-        State scales ``S``: the unknowns and residuals use ``x / S`` and ``lambda S``.
-    time_scale : float
-        Scale of the Hamiltonian residual (s).
-    L_scale : float
-        Scale of the unknown ``L``.
-    """
-
-    mode: str
-    stop: int | None
-    fixed: tuple[int, ...]
-    free: tuple[int, ...]
-    L_free: bool
-    steps: int
-    segments: int
-    newton_per_stage: int
-    newton_start: int
-    control_step_max: float
-    scales: tuple[float, ...]
-    time_scale: float
-    L_scale: float
-    newton_guess: int = 0
-
-    def __post_init__(self):
-        if self.steps % self.segments:
-            raise ValueError(f"steps ({self.steps}) must be a multiple of segments "
-                             f"({self.segments})")
-        if self.mode not in ("time", "stop"):
-            raise ValueError(f"unknown shooting mode {self.mode!r}")
-
-    @property
-    def n_x(self) -> int:
-        """Number of states."""
-        return len(self.scales)
-
-    @property
-    def free_time(self) -> bool:
-        """Whether the final time is free (closed by ``H(tf) + dphi/dtf = 0``)."""
-        return self.mode == "stop" or self.L_free
-
-    @property
-    def n_z(self) -> int:
-        """Number of unknowns."""
-        return self.n_x * (2 * self.segments - 1) + int(self.L_free)
-
-    def unknown_names(self, state_names: Sequence[str]) -> list[str]:
-        """Labels of the unknowns, in order."""
-        names = [f"lambda_{s}(t0)" for s in state_names]
-        for j in range(1, self.segments):
-            names += [f"{s}[{j}]" for s in state_names]
-            names += [f"lambda_{s}[{j}]" for s in state_names]
-        if self.L_free:
-            names.append("tf" if self.mode == "time" else f"{state_names[self.stop]}(tf)")
-        return names
-
-    def residual_names(self, state_names: Sequence[str]) -> list[str]:
-        """Labels of the residuals, in order."""
-        names = []
-        for j in range(1, self.segments):
-            names += [f"continuity {s}[{j}]" for s in state_names]
-            names += [f"continuity lambda_{s}[{j}]" for s in state_names]
-        names += [f"{state_names[i]}(tf) - target" for i in self.fixed]
-        names += [f"lambda_{state_names[i]}(tf) - dphi/d{state_names[i]}" for i in self.free]
-        if self.free_time:
-            names.append("H(tf) + dphi/dtf")
-        return names
 
 
 # ----------------------------------------------------------------------
@@ -485,12 +384,10 @@ class Shooter:
         if fn is None:
             e = self._graph()
             t0 = time.perf_counter()
-            z, L_given = self._inputs[0], self._inputs[4]
             if name == "r":
                 outs, onames = [e["r"]], ["r"]
             elif name == "rJ":
-                outs = [e["r"], ca.jacobian(e["r"], z), ca.jacobian(e["r"], L_given)]
-                onames = ["r", "J", "J_L"]
+                outs, onames = [e["r"], *self._forward_jacobian(e["r"])], ["r", "J", "J_L"]
             else:
                 outs, onames = [e["r"], e["Y"], e["A"], e["a0"], e["L_used"], e["T_sw"]], \
                     ["r", "Y", "A", "a0", "L_used", "T_sw"]
@@ -499,6 +396,21 @@ class Shooter:
             self._symbolic_functions[name] = fn
             self.build_s += time.perf_counter() - t0
         return fn
+
+    def _forward_jacobian(self, r: ca.MX) -> tuple[ca.MX, ca.MX]:
+        """``dr/dz`` and ``dr/dL`` (of ``r``, the residuals' graph) in one forward sweep.
+
+        The forward derivative of the residual function in ``n_z + 1`` directions (the
+        columns of the identity in ``z``, then ``L``): the same numbers as
+        ``ca.jacobian`` of the graph, and cheaper in CasADi's virtual machine, which a
+        process without the compiled objects evaluates (README, Performance).
+        """
+        nz = self._inputs[0].numel()
+        seeds = [ca.DM.zeros(v.size1(), v.size2() * (nz + 1)) for v in self._inputs]
+        seeds[0] = ca.horzcat(ca.DM.eye(nz), ca.DM.zeros(nz, 1))
+        seeds[4] = ca.horzcat(ca.DM.zeros(1, nz), ca.DM.ones(1, 1))     # L_given
+        sens = self._symbolic("r").forward(nz + 1)(*self._inputs, r, *seeds)
+        return sens[:, :nz], sens[:, nz]
 
     def residual(self, z: np.ndarray, args: Sequence[Any]) -> np.ndarray:
         """Scaled shooting residuals at the unknowns ``z`` (see :meth:`residual_names`)."""
