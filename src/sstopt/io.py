@@ -171,12 +171,16 @@ def json_safe(obj: Any) -> Any:
     return obj
 
 
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes, *, durable: bool = True
+                       ) -> Path:
     """Write ``data`` to ``path`` atomically and return the path.
 
     The parent directory must exist.  The temporary file lives in the same
     directory (so the final rename never crosses a file system) and is
-    removed if anything fails before the rename.
+    removed if anything fails before the rename.  ``durable`` (default) also
+    flushes the data to the disk before the rename (``fsync``), so that a crash
+    of the machine leaves the old file or the new one; ``False`` for files a
+    cache can lose (a reader still never sees a partial file while the machine runs).
     """
     target = Path(path)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
@@ -184,7 +188,8 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
-            os.fsync(fh.fileno())
+            if durable:
+                os.fsync(fh.fileno())
         os.chmod(tmp, 0o644)
         os.replace(tmp, target)
     except BaseException:
@@ -194,9 +199,10 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     return target
 
 
-def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> Path:
+def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "utf-8", *,
+                      durable: bool = True) -> Path:
     """Write ``text`` to ``path`` atomically (see :func:`atomic_write_bytes`)."""
-    return atomic_write_bytes(path, text.encode(encoding))
+    return atomic_write_bytes(path, text.encode(encoding), durable=durable)
 
 
 @contextlib.contextmanager

@@ -335,3 +335,26 @@ def test_the_compiler_stops_when_the_last_process_that_asked_has_gone(cache):
             if f.exists() and f.read_text().strip():
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(int(f.read_text()), 9)
+
+
+def test_a_later_symbolic_solver_of_an_nlp_reuses_the_first_ones_derivatives(cache):
+    """The warm-start variant built with the cold one's derivative functions iterates exactly
+    as one that derives its own (the same functions)."""
+    pr = brachistochrone()
+    mesh = RadauMesh.uniform(6, 3)
+    tr = transcribe(pr, mesh, compile_mode="off")
+    cold = tr.solve(tr.pack(pr.initial_guess()))
+    assert cold.success
+    shared = tr.stats["derivatives"]
+    assert set(shared) == set(compiled.DERIVATIVES)
+    warm_args = dict(start="primal-dual", lam_w0=cold.lam_w, lam_g0=cold.lam_g)
+    w1 = cold.w * (1 + 1e-3)
+    with_shared = tr.solve(w1, **warm_args)
+    assert tr.stats["derivatives"] is shared
+    clear_cache()
+    own = transcribe(pr, mesh, compile_mode="off")
+    alone = own.solve(w1, **warm_args)                # this NLP's first solver: derives its own
+    assert own.stats["derivatives"] is not shared
+    assert with_shared.iterations == alone.iterations > 0
+    np.testing.assert_array_equal(with_shared.w, alone.w)
+    np.testing.assert_array_equal(with_shared.lam_g, alone.lam_g)

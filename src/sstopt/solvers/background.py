@@ -120,11 +120,12 @@ def enqueue(queue: Path, lock: Path, key: str, serialized: str, worker: str) -> 
     try:
         queue.mkdir(parents=True, exist_ok=True)
         pid = os.getpid()
-        atomic_write_text(queue / f"{key}.{pid}.owner", _start_time(pid) or "")
+        # a queue is a cache: its files need no flush to the disk (a crash loses a job)
+        atomic_write_text(queue / f"{key}.{pid}.owner", _start_time(pid) or "", durable=False)
         job = queue / f"{key}.casadi"
         if not job.exists():
             (queue / f"{key}{PAYS}").unlink(missing_ok=True)    # a stale promotion
-            atomic_write_text(job, serialized)
+            atomic_write_text(job, serialized, durable=False)
     except OSError:
         return False                          # read-only or full cache: stay symbolic
     _JOBS[key] = (queue, lock, worker)
@@ -165,7 +166,7 @@ def note_use(info: dict, cpu_s: float, saved_fraction: float) -> bool:
         return False
     queue, lock, worker = job
     try:
-        atomic_write_text(queue / f"{key}{PAYS}", "")
+        atomic_write_text(queue / f"{key}{PAYS}", "", durable=False)
     except OSError:
         return False
     info["promoted"] = _start_worker(pays_lock(lock), worker, "--pays")

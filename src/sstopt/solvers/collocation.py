@@ -256,7 +256,8 @@ class Transcription:
                 opts["ipopt.tol"] = tol
             if wall_time is not None:
                 opts["ipopt.max_wall_time"] = float(wall_time)
-            variants[key] = compiled.variant("colloc", self.stats["oracle"], info, opts)
+            variants[key] = compiled.variant("colloc", self.stats["oracle"], info, opts,
+                                             self.stats.setdefault("derivatives", {}))
         return variants[key]
 
     # ---- costates ---------------------------------------------------------

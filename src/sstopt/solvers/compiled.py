@@ -232,11 +232,22 @@ def prepare(oracle: ca.Function, *, mode: str | None = None) -> dict:
     return info
 
 
-def variant(name: str, oracle: ca.Function, info: dict, options: dict):
+#: The derivative functions a symbolic IPOPT solver builds from its oracle (``nlpsol``
+#: options: the function names in the solver), which :func:`variant` hands to the next
+#: symbolic solver of the same NLP instead of deriving them again.
+DERIVATIVES = {"hess_lag": "nlp_hess_l", "jac_g": "nlp_jac_g", "grad_f": "nlp_grad_f"}
+
+
+def variant(name: str, oracle: ca.Function, info: dict, options: dict,
+            derivatives: dict | None = None):
     """An IPOPT solver of the NLP that :func:`prepare` looked up (``info``), with ``options``.
 
     Compiled when its object is in the cache, else symbolic; nothing is compiled or
     queued here.  An object that cannot be loaded is dropped (``info`` says why).
+    ``derivatives``, a dict the caller keeps for this NLP: the first symbolic solver
+    fills it with its derivative functions (:data:`DERIVATIVES`) and the later ones are
+    built with them (the same functions: the same iterates, without deriving the
+    Hessian of the Lagrangian and the Jacobian again).
     """
     if info.get("compiled"):
         so = object_path(info["key"])
@@ -246,7 +257,15 @@ def variant(name: str, oracle: ca.Function, info: dict, options: dict):
             info.update(compiled=False,
                         reason=f"could not load {so.name}: {str(exc).splitlines()[0]}")
             so.unlink(missing_ok=True)
-    return ca.nlpsol(name, "ipopt", oracle, options)
+    if derivatives:
+        return ca.nlpsol(name, "ipopt", oracle, {**options, **derivatives})
+    solver = ca.nlpsol(name, "ipopt", oracle, options)
+    if derivatives is not None:
+        try:
+            derivatives.update({o: solver.get_function(f) for o, f in DERIVATIVES.items()})
+        except RuntimeError:             # a solver without one of them: derive each time
+            derivatives.clear()
+    return solver
 
 
 def upgrade(info: dict) -> bool:
