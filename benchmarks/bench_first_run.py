@@ -1,6 +1,7 @@
 """The first ``sstopt reproduce`` after an install against a warm one, side by side.
 
-Each round runs, one after the other, fresh processes of ``sstopt reproduce
+Each round runs, one after the other (with ``--old-src`` the trees alternating: ``cold``,
+``cold-old``, ``second``, ``second-old``, ``warm``, ``warm-old``), fresh processes of ``sstopt reproduce
 --jobs J --quiet``:
 
 ``cold``
@@ -167,14 +168,19 @@ def main() -> None:
         trees = {"": (SRC, args.warm_cache)}
         if args.old_src:
             trees["-old"] = (str(Path(args.old_src).resolve()), args.old_warm_cache)
-        kinds: dict[str, tuple[str, str | None]] = {}
+        warm_of = {}
         for suffix, (src, warm) in trees.items():
             if warm is None:
                 warm = str(Path(tmp) / f"warm{suffix}")
                 _fill(src, warm, args.jobs, base)
-            kinds[f"cold{suffix}"] = (src, None)
-            kinds[f"second{suffix}"] = (src, "cold")       # the cache the cold run left
-            kinds[f"warm{suffix}"] = (src, warm)
+            warm_of[suffix] = warm
+        # the trees alternate within a round (cold, cold-old, second, ...): the machine's
+        # speed drifts, and each pair of runs to compare then shares its state
+        kinds: dict[str, tuple[str, str | None]] = {}
+        for kind in ("cold", "second", "warm"):
+            for suffix, (src, _warm) in trees.items():
+                cache = {"cold": None, "second": "cold", "warm": warm_of[suffix]}[kind]
+                kinds[f"{kind}{suffix}"] = (src, cache)     # second: the cache cold left
         res: dict[str, dict[str, list[float]]] = {
             k: {"wall": [], "cpu": [], "bg_cpu": [], "left": [], "load": []} for k in kinds}
         for r in range(rounds):
