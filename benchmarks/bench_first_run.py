@@ -1,8 +1,8 @@
 """The first ``sstopt reproduce`` after an install against a warm one, side by side.
 
-Each round runs, one after the other (with ``--old-src`` the trees alternating: ``cold``,
-``cold-old``, ``second``, ``second-old``, ``warm``, ``warm-old``), fresh processes of ``sstopt reproduce
---jobs J --quiet``:
+Each round runs, one after the other (with ``--old-src`` the trees alternating:
+``cold``, ``cold-old``, ``second``, ``second-old``, ``warm``, ``warm-old``), fresh
+processes of ``sstopt reproduce --jobs J --quiet``:
 
 ``cold``
     an empty compile cache (``SSTOPT_CACHE_DIR`` a new folder, the default
