@@ -27,6 +27,8 @@ def cache(tmp_path, monkeypatch):
     """A private cache directory; the in-process transcription cache is emptied around."""
     monkeypatch.setenv("SSTOPT_CACHE_DIR", str(tmp_path))
     clear_cache()
+    background._SAVED.clear()        # the accounting of the jobs of another cache
+    background._JOBS.clear()
     yield tmp_path
     clear_cache()
 
@@ -358,3 +360,25 @@ def test_a_later_symbolic_solver_of_an_nlp_reuses_the_first_ones_derivatives(cac
     assert with_shared.iterations == alone.iterations > 0
     np.testing.assert_array_equal(with_shared.w, alone.w)
     np.testing.assert_array_equal(with_shared.lam_g, alone.lam_g)
+
+
+def test_the_savings_add_up_over_processes_until_compiling_pays(cache, monkeypatch):
+    """Each process's symbolic solves add to the job's ``.saved``; a later process promotes it."""
+    started = []
+    monkeypatch.setattr(background, "_spawn_worker", lambda *a: started.append(a))
+    pr, mesh = brachistochrone(), RadauMesh.uniform(3, 3)
+    info = transcribe(pr, mesh, compile_mode="async").stats["compile"]
+    key, queue = info["key"], cache / "queue"
+    share = 0.6 * background.compile_cost_s(info["size"]) / compiled.SAVED_FRACTION
+    assert not compiled.note_use(info, share)                   # the first run: not yet
+    saved = float((queue / f"{key}{background.SAVED}").read_text())
+    assert saved == pytest.approx(0.6 * background.compile_cost_s(info["size"]))
+    background._SAVED.clear()                                     # as a new process
+    background._JOBS.clear()
+    clear_cache()
+    info = transcribe(pr, mesh, compile_mode="async").stats["compile"]
+    assert compiled.note_use(info, share)                       # its share completes the cost
+    assert background.promoted(queue, key) and started[-1][-1] == "--pays"
+    background.drain(queue, background.pays_lock(cache / "compiling.lock"),
+                     lambda job, alive: None, pays=True)          # compiled: nothing to count
+    assert not (queue / f"{key}{background.SAVED}").exists()

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sstopt.problem.brachistochrone import brachistochrone_problem
-from sstopt.solvers import compiled
+from sstopt.solvers import background, compiled
 from sstopt.solvers.indirect import IndirectOptions, make_setup, native, solve_indirect
 from sstopt.solvers.indirect.shooter import clear_cache
 
@@ -26,6 +26,8 @@ def cache(tmp_path, monkeypatch):
     """A private cache directory; the in-process shooter cache is emptied around."""
     monkeypatch.setenv("SSTOPT_CACHE_DIR", str(tmp_path))
     clear_cache()
+    background._SAVED.clear()        # the accounting of the jobs of another cache
+    background._JOBS.clear()
     yield tmp_path / "shoot"
     clear_cache()
 
@@ -151,8 +153,6 @@ def test_a_repeated_point_is_answered_from_the_last_call(cache, monkeypatch):
 def test_an_object_published_meanwhile_is_taken_up_by_the_running_shooter(cache, monkeypatch):
     """A queued function switches to its compiled object once it exists, with the same numbers;
     its symbolic calls are accounted, and promote the job once they have cost its compilation."""
-    from sstopt.solvers import background
-
     started = []
     monkeypatch.setattr(background, "_spawn_worker", lambda *a: started.append(a))
     monkeypatch.setenv("SSTOPT_COMPILE", "async")

@@ -23,7 +23,9 @@ Priority: compile what pays
     the job is *promoted* (``<key>.pays``) and compiled next by a second worker
     at the normal priority: a sweep's NLPs, solved hundreds of times, are then
     compiled while the sweep runs, and a run that solves each of its NLPs a few
-    times leaves the cores to its solves.
+    times leaves the cores to its solves.  The savings add up over processes
+    (``<key>.saved`` beside the job): the NLPs of a study run again and again are
+    promoted in a later run, once the earlier ones have paid for them.
 
 Detachment
     The workers and their compilers run in process groups of their own, in the
@@ -82,7 +84,11 @@ def compile_cost_s(size: int) -> float:
 # ----------------------------------------------------------------------
 # the owners' side: queue, account, promote
 _JOBS: dict[str, tuple[Path, Path, str]] = {}      # key -> (queue, lock, worker module)
-_SAVED: dict[str, float] = {}                      # key -> CPU s the compiled job would have saved
+_SAVED: dict[str, float] = {}      # key -> CPU s the compiled job would have saved, all runs
+
+#: Suffix of the file that keeps, across processes, the CPU seconds a queued job's compiled
+#: function would have saved so far (:func:`note_use`; removed once the job is compiled).
+SAVED = ".saved"
 
 
 def enqueue(queue: Path, lock: Path, key: str, serialized: str, worker: str) -> bool:
@@ -129,7 +135,17 @@ def enqueue(queue: Path, lock: Path, key: str, serialized: str, worker: str) -> 
     except OSError:
         return False                          # read-only or full cache: stay symbolic
     _JOBS[key] = (queue, lock, worker)
+    _SAVED.setdefault(key, _read_saved(queue, key))
     return _start_worker(lock, worker)
+
+
+def _read_saved(queue: Path, key: str) -> float:
+    """What the earlier processes' symbolic evaluations of job ``key`` would have saved, s."""
+    try:
+        value = float((queue / f"{key}{SAVED}").read_text())
+    except (OSError, ValueError):
+        return 0.0
+    return value if value >= 0.0 else 0.0
 
 
 def pays_lock(lock: Path) -> Path:
@@ -154,17 +170,22 @@ def note_use(info: dict, cpu_s: float, saved_fraction: float) -> bool:
     -------
     bool
         True when this call promoted the job (:data:`PAYS` marker written and the
-        normal-priority worker started): the savings accounted in this process
-        (over every lookup of the same job) have reached :func:`compile_cost_s`.
+        normal-priority worker started): the savings accounted over every lookup of
+        the job in this process and in the earlier ones (kept in ``<key>.saved``
+        beside the job) have reached :func:`compile_cost_s`.
     """
     key = info.get("key")
-    if info.get("compiled") or not info.get("queued") or info.get("promoted") or key is None:
-        return False
-    _SAVED[key] = saved = _SAVED.get(key, 0.0) + saved_fraction * max(0.0, cpu_s)
     job = _JOBS.get(key)
-    if job is None or saved < compile_cost_s(info.get("size", 0)):
+    if info.get("compiled") or not info.get("queued") or info.get("promoted") or job is None:
         return False
     queue, lock, worker = job
+    _SAVED[key] = saved = _SAVED.get(key, 0.0) + saved_fraction * max(0.0, cpu_s)
+    if saved < compile_cost_s(info.get("size", 0)):
+        try:                                  # for the next processes (two at once may
+            atomic_write_text(queue / f"{key}{SAVED}", repr(saved), durable=False)  # lose one)
+        except OSError:
+            pass
+        return False
     try:
         atomic_write_text(queue / f"{key}{PAYS}", "", durable=False)
     except OSError:
@@ -367,6 +388,8 @@ def drain(queue: Path, lock: Path, run_job: Callable[[Path, Callable[[], bool]],
                 run_job(job, lambda job=job: live_owners(queue, job.stem) > 0 and mine(job))
             except Abandoned:
                 pass
+            else:                                # compiled (or failed): nothing more to count
+                (queue / f"{job.stem}{SAVED}").unlink(missing_ok=True)
             if mine(job):                        # else promoted meanwhile: the other's now
                 _forget(queue, job)
     finally:
