@@ -27,8 +27,7 @@ def cache(tmp_path, monkeypatch):
     """A private cache directory; the in-process transcription cache is emptied around."""
     monkeypatch.setenv("SSTOPT_CACHE_DIR", str(tmp_path))
     clear_cache()
-    background._SAVED.clear()        # the accounting of the jobs of another cache
-    background._JOBS.clear()
+    background.reset_accounting()    # the jobs of another cache
     yield tmp_path
     clear_cache()
 
@@ -373,8 +372,7 @@ def test_the_savings_add_up_over_processes_until_compiling_pays(cache, monkeypat
     assert not compiled.note_use(info, share)                   # the first run: not yet
     saved = float((queue / f"{key}{background.SAVED}").read_text())
     assert saved == pytest.approx(0.6 * background.compile_cost_s(info["size"]))
-    background._SAVED.clear()                                     # as a new process
-    background._JOBS.clear()
+    background.reset_accounting()                                 # as a new process
     clear_cache()
     info = transcribe(pr, mesh, compile_mode="async").stats["compile"]
     assert compiled.note_use(info, share)                       # its share completes the cost
@@ -382,3 +380,16 @@ def test_the_savings_add_up_over_processes_until_compiling_pays(cache, monkeypat
     background.drain(queue, background.pays_lock(cache / "compiling.lock"),
                      lambda job, alive: None, pays=True)          # compiled: nothing to count
     assert not (queue / f"{key}{background.SAVED}").exists()
+
+
+def test_processes_that_share_a_job_share_its_cost(cache, monkeypatch):
+    """With two owners (a sweep's two workers) half the cost in one of them promotes the job."""
+    monkeypatch.setattr(background, "_spawn_worker", lambda *a: None)
+    info = transcribe(brachistochrone(), RadauMesh.uniform(3, 3),
+                      compile_mode="async").stats["compile"]
+    key, queue = info["key"], cache / "queue"
+    other = os.getppid()                                          # a live process
+    (queue / f"{key}.{other}.owner").write_text(background._start_time(other) or "")
+    half = 0.55 * background.compile_cost_s(info["size"]) / compiled.SAVED_FRACTION
+    assert compiled.note_use(info, half)
+    assert background.promoted(queue, key)

@@ -26,8 +26,7 @@ def cache(tmp_path, monkeypatch):
     """A private cache directory; the in-process shooter cache is emptied around."""
     monkeypatch.setenv("SSTOPT_CACHE_DIR", str(tmp_path))
     clear_cache()
-    background._SAVED.clear()        # the accounting of the jobs of another cache
-    background._JOBS.clear()
+    background.reset_accounting()    # the jobs of another cache
     yield tmp_path / "shoot"
     clear_cache()
 

@@ -84,7 +84,8 @@ def compile_cost_s(size: int) -> float:
 # ----------------------------------------------------------------------
 # the owners' side: queue, account, promote
 _JOBS: dict[str, tuple[Path, Path, str]] = {}      # key -> (queue, lock, worker module)
-_SAVED: dict[str, float] = {}      # key -> CPU s the compiled job would have saved, all runs
+_PRIOR: dict[str, float] = {}      # key -> what the earlier processes' evaluations would have saved
+_OWN: dict[str, float] = {}        # key -> what this process's would have saved, CPU s
 
 #: Suffix of the file that keeps, across processes, the CPU seconds a queued job's compiled
 #: function would have saved so far (:func:`note_use`; removed once the job is compiled).
@@ -135,8 +136,15 @@ def enqueue(queue: Path, lock: Path, key: str, serialized: str, worker: str) -> 
     except OSError:
         return False                          # read-only or full cache: stay symbolic
     _JOBS[key] = (queue, lock, worker)
-    _SAVED.setdefault(key, _read_saved(queue, key))
+    _PRIOR.setdefault(key, _read_saved(queue, key))
     return _start_worker(lock, worker)
+
+
+def reset_accounting() -> None:
+    """Forget this process's queued jobs and their savings (a process that changes its cache)."""
+    _JOBS.clear()
+    _PRIOR.clear()
+    _OWN.clear()
 
 
 def _read_saved(queue: Path, key: str) -> float:
@@ -170,16 +178,20 @@ def note_use(info: dict, cpu_s: float, saved_fraction: float) -> bool:
     -------
     bool
         True when this call promoted the job (:data:`PAYS` marker written and the
-        normal-priority worker started): the savings accounted over every lookup of
-        the job in this process and in the earlier ones (kept in ``<key>.saved``
-        beside the job) have reached :func:`compile_cost_s`.
+        normal-priority worker started): the savings have reached
+        :func:`compile_cost_s`: those of the earlier processes (kept in ``<key>.saved``
+        beside the job) and this process's (over every lookup of the job) times the
+        number of processes that own the job now (a sweep's workers use it alike).
     """
     key = info.get("key")
     job = _JOBS.get(key)
     if info.get("compiled") or not info.get("queued") or info.get("promoted") or job is None:
         return False
     queue, lock, worker = job
-    _SAVED[key] = saved = _SAVED.get(key, 0.0) + saved_fraction * max(0.0, cpu_s)
+    _OWN[key] = own = _OWN.get(key, 0.0) + saved_fraction * max(0.0, cpu_s)
+    # the processes that use the job at once (a sweep's workers) are taken to use it alike
+    owners = max(1, sum(1 for _ in queue.glob(f"{key}.*.owner")))
+    saved = _PRIOR.get(key, 0.0) + owners * own
     if saved < compile_cost_s(info.get("size", 0)):
         try:                                  # for the next processes (two at once may
             atomic_write_text(queue / f"{key}{SAVED}", repr(saved), durable=False)  # lose one)
