@@ -73,6 +73,10 @@ class ContinuationOptions:
         solver's own ``steps``).  None: the solver's.
     tol : float
         Shooting tolerance of the intermediate problems.
+    reuse_jacobian : bool
+        Start each step's Newton from the previous point's Jacobian (Broyden-updated
+        from there, an exact one only when that fails or converges slowly) instead of a
+        new one at the predicted point.
     """
 
     first_fraction: float = 0.01
@@ -85,6 +89,7 @@ class ContinuationOptions:
     newton_max_iter: int = 15
     steps: int | None = 300
     tol: float = 1e-8
+    reuse_jacobian: bool = True
 
     def step_control(self) -> StepControl:
         """The shared step controller with these settings."""
@@ -129,6 +134,11 @@ class _Point:
     newton: NewtonResult
     tangent: np.ndarray | None = None
     tangent_done: bool = False
+
+
+def _norm(r: np.ndarray) -> float:
+    """2-norm of residuals, infinite when an integration failed."""
+    return float(np.linalg.norm(r)) if np.all(np.isfinite(r)) else math.inf
 
 
 def march(start: ShootingSetup, z0: np.ndarray, end: ShootingSetup,
@@ -189,10 +199,18 @@ def march(start: ShootingSetup, z0: np.ndarray, end: ShootingSetup,
         trial = _interpolate(start, end, tr.s_try)
         z = pt.newton.z
         dzds = tangent(pt, tr.s)
-        zp = z + (tr.s_try - tr.s) * dzds if dzds is not None else z
-        nr = trial.newton(zp, max_iter=co.newton_max_iter)
-        if not nr.converged and dzds is not None:
-            nr_b = trial.newton(z, max_iter=co.newton_max_iter)   # zero-order, as the seed
+        # The predicted start and the zero-order one (the seed's): Newton from the one
+        # whose residuals are smaller, then from the other if that fails.
+        starts = [z] if dzds is None else [z + (tr.s_try - tr.s) * dzds, z]
+        if len(starts) == 2:
+            norms = [_norm(trial.residual(zs)) for zs in starts]
+            res.nfev += 2
+            if norms[1] < norms[0]:
+                starts.reverse()
+        J0 = pt.newton.last_jacobian if co.reuse_jacobian else None
+        nr = trial.newton(starts[0], max_iter=co.newton_max_iter, jacobian=J0)
+        if not nr.converged and len(starts) == 2:
+            nr_b = trial.newton(starts[1], max_iter=co.newton_max_iter, jacobian=J0)
             nr = nr_b if nr_b.converged else nr
         res.iterations += nr.iterations
         res.nfev += nr.nfev

@@ -91,7 +91,8 @@ def damped_newton(fun_rj: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
                   tol: float = 1e-10, max_iter: int = 30, sigma_min: float = 1.0 / 1024,
                   project: Callable[[np.ndarray], np.ndarray] | None = None,
                   max_step: float | None = None, broyden: bool = True,
-                  deadline: float | None = None) -> NewtonResult:
+                  deadline: float | None = None,
+                  jacobian: np.ndarray | None = None) -> NewtonResult:
     """Solve ``r(z) = 0`` by Newton's method damped by a step size ``sigma`` in (0, 1].
 
     This is the seed's update (A.1.9), ``z <- z - sigma J^-1 r``.  The full
@@ -125,11 +126,23 @@ def damped_newton(fun_rj: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
     deadline : float or None
         ``time.monotonic()`` past which no new iteration starts (the solve's budget): it
         ends not converged, saying so.
+    jacobian : ndarray, optional
+        A Jacobian from near ``z0`` (a continuation's previous point): the first step
+        uses it instead of a new one, and it is treated as a Broyden-updated one
+        afterwards (replaced by an exact one once a step with it fails or converges
+        slowly).  A continuation step then costs one Jacobian fewer.
     """
     z = np.asarray(z0, float).copy()
-    r, J = fun_rj(z)
-    nfev, njev = 1, 1
-    exact = True
+    n = z.size
+    if (jacobian is not None and np.shape(jacobian) == (n, n)
+            and np.all(np.isfinite(jacobian))):
+        r, J = fun_r(z), np.array(jacobian, float)
+        nfev, njev = 1, 0
+        exact = False
+    else:
+        r, J = fun_rj(z)
+        nfev, njev = 1, 1
+        exact = True
     log: list[dict[str, float]] = []
 
     def done(converged, it, message):
