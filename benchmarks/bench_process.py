@@ -42,6 +42,7 @@ IMPORTS = ("import sstopt.cli, sstopt.config.loader, sstopt.solvers.driver, "
 
 POLISH = r"""
 import json, time
+from sstopt.ascent import case_of
 from sstopt.config.loader import load_case
 from sstopt.solvers.driver import solve
 from sstopt.solvers.indirect import polish
@@ -84,7 +85,9 @@ def _interpreter(env: dict) -> dict:
 
 
 def _polish(env: dict) -> dict:
-    _, _, stdout, _ = _child([sys.executable, "-c", POLISH], env)
+    _, _, stdout, stderr = _child([sys.executable, "-c", POLISH], env)
+    if not stdout.strip():
+        raise RuntimeError(f"the polish script printed nothing: {stderr[-500:]}")
     return json.loads(stdout.strip().splitlines()[-1])
 
 
