@@ -43,6 +43,19 @@ def test_newton_from_a_nearby_jacobian_needs_no_new_one_at_the_start():
     np.testing.assert_allclose(fresh.z, nr.z, atol=1e-10)
 
 
+def test_newton_takes_the_start_residuals_the_caller_has():
+    r, rj, calls = _system()
+    z0 = np.array([1.05, 1.98])
+    J_near, r0 = rj(np.array([1.0, 2.0]))[1], r(z0)
+    calls.update(r=0, rJ=0)
+    plain = damped_newton(rj, r, z0, tol=1e-12, jacobian=J_near)
+    n_plain = calls["r"]
+    calls.update(r=0, rJ=0)
+    given = damped_newton(rj, r, z0, tol=1e-12, jacobian=J_near, residual=r0)
+    assert calls["r"] == n_plain - 1 and given.nfev == plain.nfev - 1
+    np.testing.assert_array_equal(given.z, plain.z)      # the same iterates
+
+
 def test_newton_replaces_a_useless_supplied_jacobian():
     r, rj, calls = _system()
     z0 = np.array([1.3, 1.7])

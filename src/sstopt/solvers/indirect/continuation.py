@@ -200,17 +200,20 @@ def march(start: ShootingSetup, z0: np.ndarray, end: ShootingSetup,
         z = pt.newton.z
         dzds = tangent(pt, tr.s)
         # The predicted start and the zero-order one (the seed's): Newton from the one
-        # whose residuals are smaller, then from the other if that fails.
-        starts = [z] if dzds is None else [z + (tr.s_try - tr.s) * dzds, z]
-        if len(starts) == 2:
-            norms = [_norm(trial.residual(zs)) for zs in starts]
+        # whose residuals are smaller, then from the other if that fails; each starts
+        # from the residuals computed here (with the previous Jacobian, nothing more).
+        starts = [(z, None)]
+        if dzds is not None:
+            starts = [(zs, trial.residual(zs)) for zs in (z + (tr.s_try - tr.s) * dzds, z)]
             res.nfev += 2
-            if norms[1] < norms[0]:
+            if _norm(starts[1][1]) < _norm(starts[0][1]):
                 starts.reverse()
         J0 = pt.newton.last_jacobian if co.reuse_jacobian else None
-        nr = trial.newton(starts[0], max_iter=co.newton_max_iter, jacobian=J0)
-        if not nr.converged and len(starts) == 2:
-            nr_b = trial.newton(starts[1], max_iter=co.newton_max_iter, jacobian=J0)
+        (za, ra), *other = starts
+        nr = trial.newton(za, max_iter=co.newton_max_iter, jacobian=J0, residual=ra)
+        if not nr.converged and other:
+            (zb, rb), = other
+            nr_b = trial.newton(zb, max_iter=co.newton_max_iter, jacobian=J0, residual=rb)
             nr = nr_b if nr_b.converged else nr
         res.iterations += nr.iterations
         res.nfev += nr.nfev

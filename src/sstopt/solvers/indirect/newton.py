@@ -92,7 +92,8 @@ def damped_newton(fun_rj: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
                   project: Callable[[np.ndarray], np.ndarray] | None = None,
                   max_step: float | None = None, broyden: bool = True,
                   deadline: float | None = None,
-                  jacobian: np.ndarray | None = None) -> NewtonResult:
+                  jacobian: np.ndarray | None = None,
+                  residual: np.ndarray | None = None) -> NewtonResult:
     """Solve ``r(z) = 0`` by Newton's method damped by a step size ``sigma`` in (0, 1].
 
     This is the seed's update (A.1.9), ``z <- z - sigma J^-1 r``.  The full
@@ -131,13 +132,18 @@ def damped_newton(fun_rj: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
         uses it instead of a new one, and it is treated as a Broyden-updated one
         afterwards (replaced by an exact one once a step with it fails or converges
         slowly).  A continuation step then costs one Jacobian fewer.
+    residual : ndarray, optional
+        ``fun_r(z0)``, when the caller has evaluated it already: with ``jacobian`` it is
+        not evaluated again (without, the start's Jacobian evaluation returns it anyway).
     """
     z = np.asarray(z0, float).copy()
     n = z.size
     if (jacobian is not None and np.shape(jacobian) == (n, n)
             and np.all(np.isfinite(jacobian))):
-        r, J = fun_r(z), np.array(jacobian, float)
-        nfev, njev = 1, 0
+        given = residual is not None and np.shape(residual) == np.shape(z)
+        r = np.array(residual, float) if given else fun_r(z)
+        J = np.array(jacobian, float)
+        nfev, njev = 0 if given else 1, 0
         exact = False
     else:
         r, J = fun_rj(z)
