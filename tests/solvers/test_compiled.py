@@ -212,7 +212,7 @@ def test_a_job_is_promoted_once_its_symbolic_solves_have_cost_what_compiling_doe
     # the idle worker leaves a promoted job alone (not dropped), the other one runs it
     background.drain(queue, cache / "compiling.lock", lambda job, alive: ran.append("idle"))
     assert ran == [] and (queue / f"{key}.casadi").exists()
-    background.drain(queue, background.pays_lock(cache / "compiling.lock"),
+    background.drain(queue, cache / "compiling.lock",
                      lambda job, alive: ran.append(alive()), pays=True)
     assert ran == [True] and not list(queue.iterdir())
 
@@ -377,7 +377,7 @@ def test_the_savings_add_up_over_processes_until_compiling_pays(cache, monkeypat
     info = transcribe(pr, mesh, compile_mode="async").stats["compile"]
     assert compiled.note_use(info, share)                       # its share completes the cost
     assert background.promoted(queue, key) and started[-1][-1] == "--pays"
-    background.drain(queue, background.pays_lock(cache / "compiling.lock"),
+    background.drain(queue, cache / "compiling.lock",
                      lambda job, alive: None, pays=True)          # compiled: nothing to count
     assert not (queue / f"{key}{background.SAVED}").exists()
 

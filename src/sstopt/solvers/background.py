@@ -374,8 +374,9 @@ def drain(queue: Path, lock: Path, run_job: Callable[[Path, Callable[[], bool]],
           pays: bool = False) -> None:
     """A worker's loop: ``run_job(job, alive)`` for every owned job of its kind, oldest first.
 
-    The idle worker (``pays=False``) takes the jobs that are not promoted, the
-    other one only the promoted jobs.  A job none of whose owners lives is
+    ``lock`` is the idle worker's lock file, as :func:`enqueue` takes it.  The idle
+    worker (``pays=False``) takes the jobs that are not promoted, the other one
+    (holding :func:`pays_lock`) only the promoted jobs.  A job none of whose owners lives is
     dropped unrun; ``run_job`` compiles one job (or marks it failed) and raises
     :class:`Abandoned` when ``alive()`` turns false meanwhile: no owner of the
     job lives, or (for the idle worker) the job has been promoted, which the
@@ -386,6 +387,8 @@ def drain(queue: Path, lock: Path, run_job: Callable[[Path, Callable[[], bool]],
     def mine(job: Path) -> bool:
         return promoted(queue, job.stem) == pays
 
+    if pays:
+        lock = pays_lock(lock)
     try:
         lock.write_text(f"{os.getpid()}\n")
         while True:

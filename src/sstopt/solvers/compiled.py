@@ -358,9 +358,7 @@ def _drain_queue(pays: bool = False) -> None:
     background workers (:func:`sstopt.solvers.background.worker_main`).
     """
     root = cache_dir()
-    lock = root / "compiling.lock"
-    background.drain(root / "queue", background.pays_lock(lock) if pays else lock,
-                     _compile_job, pays=pays)
+    background.drain(root / "queue", root / "compiling.lock", _compile_job, pays=pays)
 
 
 if __name__ == "__main__":

@@ -219,8 +219,7 @@ def _compile_job(job: Path, alive) -> None:
 def _worker(pays: bool = False) -> None:
     """Compile every queued function of one kind (promoted or not), oldest first, then return."""
     root = _root()
-    lock = root / "compiling.lock"
-    background.drain(root, background.pays_lock(lock) if pays else lock, _compile_job, pays=pays)
+    background.drain(root, root / "compiling.lock", _compile_job, pays=pays)
 
 
 if __name__ == "__main__":
