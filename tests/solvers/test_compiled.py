@@ -393,3 +393,24 @@ def test_processes_that_share_a_job_share_its_cost(cache, monkeypatch):
     half = 0.55 * background.compile_cost_s(info["size"]) / compiled.SAVED_FRACTION
     assert compiled.note_use(info, half)
     assert background.promoted(queue, key)
+
+
+def test_the_queue_is_looked_at_once_per_step_of_the_savings(cache, monkeypatch):
+    """Between two looks (owners counted, ``.saved`` written) the savings grow by
+    ``LOOK_STEP`` of the compile cost: small evaluations do not scan the queue each time."""
+    monkeypatch.setattr(background, "_spawn_worker", lambda *a: None)
+    info = transcribe(brachistochrone(), RadauMesh.uniform(3, 3),
+                      compile_mode="async").stats["compile"]
+    key, queue = info["key"], cache / "queue"
+    saved_file = queue / f"{key}{background.SAVED}"
+    cost = background.compile_cost_s(info["size"])
+    tiny = 0.1 * background.LOOK_STEP * cost / compiled.SAVED_FRACTION
+    assert not compiled.note_use(info, tiny)                     # the first call looks
+    first = float(saved_file.read_text())
+    assert first == pytest.approx(0.1 * background.LOOK_STEP * cost)
+    for _ in range(5):
+        assert not compiled.note_use(info, tiny)
+    assert float(saved_file.read_text()) == first                # not looked at meanwhile
+    for _ in range(6):
+        assert not compiled.note_use(info, tiny)                 # the step is passed
+    assert float(saved_file.read_text()) > 1.0 * background.LOOK_STEP * cost

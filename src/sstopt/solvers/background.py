@@ -91,6 +91,13 @@ _OWN: dict[str, float] = {}        # key -> what this process's would have saved
 #: function would have saved so far (:func:`note_use`; removed once the job is compiled).
 SAVED = ".saved"
 
+#: How much a job's savings in this process grow, as a fraction of its compile cost, between
+#: two looks of :func:`note_use` at the queue (its owners counted, ``<key>.saved`` written):
+#: a look costs about 0.5 ms (a directory scan and a file written), a symbolic shooting
+#: residual about 5 ms, so every evaluation's look would have cost a tenth of it.
+LOOK_STEP = 1.0 / 32
+_LOOKED: dict[str, tuple[float, int]] = {}   # key -> (this process's savings, owners) then
+
 
 def enqueue(queue: Path, lock: Path, key: str, serialized: str, worker: str) -> bool:
     """Queue a serialized function as job ``key``; start the background worker unless one runs.
@@ -145,6 +152,7 @@ def reset_accounting() -> None:
     _JOBS.clear()
     _PRIOR.clear()
     _OWN.clear()
+    _LOOKED.clear()
 
 
 def _read_saved(queue: Path, key: str) -> float:
@@ -181,7 +189,9 @@ def note_use(info: dict, cpu_s: float, saved_fraction: float) -> bool:
         normal-priority worker started): the savings have reached
         :func:`compile_cost_s`: those of the earlier processes (kept in ``<key>.saved``
         beside the job) and this process's (over every lookup of the job) times the
-        number of processes that own the job now (a sweep's workers use it alike).
+        number of processes that own the job (a sweep's workers use it alike).  The
+        owners are counted, and ``<key>.saved`` written, on the first call and then
+        each time this process's savings have grown by :data:`LOOK_STEP` of the cost.
     """
     key = info.get("key")
     job = _JOBS.get(key)
@@ -189,14 +199,20 @@ def note_use(info: dict, cpu_s: float, saved_fraction: float) -> bool:
         return False
     queue, lock, worker = job
     _OWN[key] = own = _OWN.get(key, 0.0) + saved_fraction * max(0.0, cpu_s)
-    # the processes that use the job at once (a sweep's workers) are taken to use it alike
-    owners = max(1, sum(1 for _ in queue.glob(f"{key}.*.owner")))
-    saved = _PRIOR.get(key, 0.0) + owners * own
-    if saved < compile_cost_s(info.get("size", 0)):
-        try:                                  # for the next processes (two at once may
-            atomic_write_text(queue / f"{key}{SAVED}", repr(saved), durable=False)  # lose one)
-        except OSError:
-            pass
+    cost = compile_cost_s(info.get("size", 0))
+    looked = _LOOKED.get(key)
+    look = looked is None or own - looked[0] >= LOOK_STEP * cost
+    if look:
+        # the processes that use the job at once (a sweep's workers) are taken to use it alike
+        _LOOKED[key] = (own, max(1, sum(1 for _ in queue.glob(f"{key}.*.owner"))))
+    saved = _PRIOR.get(key, 0.0) + _LOOKED[key][1] * own
+    if saved < cost:
+        if look:
+            try:                              # for the next processes (two at once may
+                atomic_write_text(queue / f"{key}{SAVED}", repr(saved),  # lose one)
+                                  durable=False)
+            except OSError:
+                pass
         return False
     try:
         atomic_write_text(queue / f"{key}{PAYS}", "", durable=False)
