@@ -257,7 +257,8 @@ class Transcription:
             if wall_time is not None:
                 opts["ipopt.max_wall_time"] = float(wall_time)
             variants[key] = compiled.variant("colloc", self.stats["oracle"], info, opts,
-                                             self.stats.setdefault("derivatives", {}))
+                                             self.stats.setdefault("derivatives", {}),
+                                             symbolic=self.stats.get("symbolic_oracle"))
         return variants[key]
 
     # ---- costates ---------------------------------------------------------
@@ -393,10 +394,36 @@ def _build(pr: OptimalControlProblem, mesh: RadauMesh, *, tol: float, max_iter: 
     """The one-phase NLP: the phase block at the start of ``w`` (``t0 = 0``), then the
     boundary rows, then the knot rows (:meth:`PhaseLayout.single`)."""
     lay = PhaseLayout.single(pr, mesh)
+    w, p, J, g, terminal_l, lam_b, g_boundary, smoothed = _graph(pr, mesh, lay, graph)
+    opts = _ipopt_options(tol, max_iter, print_level)
+    oracle = ca.Function("nlp", [w, p], [J, g], ["x", "p"], ["f", "g"])
+    compile_info = compiled.prepare(oracle, mode=compile_mode)   # solvers built on first use
+    # Gradient of the terminal part of the Lagrangian (Mayer term and boundary
+    # functions) for the costates at t0 and tf.
+    terminal = ca.Function("terminal", [w, p, lam_b], [ca.gradient(terminal_l, w)])
+
+    def symbolic_oracle() -> ca.Function:
+        """The same NLP around compiled kernels (:mod:`.kernels`), for the symbolic solvers."""
+        w_k, p_k, J_k, g_k, *_ = _graph(pr, mesh, lay, graph, kernels=compile_mode)
+        return ca.Function("nlp", [w_k, p_k], [J_k, g_k], ["x", "p"], ["f", "g"])
+
+    return Transcription(
+        problem=pr, mesh=mesh, layout=lay, n_w=lay.n_w, n_g=int(g.shape[0]), build_s=0.0,
+        stats={"terminal_gradient": terminal, "compile": compile_info, "ipopt_options": opts,
+               "oracle": oracle, "symbolic_oracle": symbolic_oracle,
+               "singular_penalties": [] if smoothed is None else [smoothed]},
+        g_boundary=g_boundary,
+    )
+
+
+def _graph(pr: OptimalControlProblem, mesh: RadauMesh, lay: PhaseLayout, graph: str,
+           kernels: str | None | bool = False) -> tuple:
+    """The NLP's expressions: ``(w, p, J, g, terminal Lagrangian, lam_b, g_boundary,
+    smoothed)``; ``kernels`` (False, or the compile mode) as :func:`.layout.phase_block`."""
     sym = ca.MX if graph == "MX" else ca.SX
     w = sym.sym("w", lay.n_w)
     p = sym.sym("p", pr.n_p)
-    blk = phase_block(pr, mesh, w, p, lay)
+    blk = phase_block(pr, mesh, w, p, lay, kernels=kernels)
     g_list = list(blk.rows)
     mayer = pr.objective(blk.xf, blk.tf)
     J = mayer if blk.lagrange is None else mayer + blk.lagrange
@@ -414,21 +441,7 @@ def _build(pr: OptimalControlProblem, mesh: RadauMesh, *, tol: float, max_iter: 
         g_boundary = lay.n_rows + np.arange(pr.n_boundary)
         b_term = ca.dot(lam_b, gb)
     g_list.extend(blk.knot_rows)
-    g = ca.vertcat(*g_list)
-
-    opts = _ipopt_options(tol, max_iter, print_level)
-    oracle = ca.Function("nlp", [w, p], [J, g], ["x", "p"], ["f", "g"])
-    compile_info = compiled.prepare(oracle, mode=compile_mode)   # solvers built on first use
-    # Gradient of the terminal part of the Lagrangian (Mayer term and boundary
-    # functions) for the costates at t0 and tf.
-    terminal = ca.Function("terminal", [w, p, lam_b], [ca.gradient(mayer + b_term, w)])
-    return Transcription(
-        problem=pr, mesh=mesh, layout=lay, n_w=lay.n_w, n_g=int(g.shape[0]), build_s=0.0,
-        stats={"terminal_gradient": terminal, "compile": compile_info, "ipopt_options": opts,
-               "oracle": oracle,
-               "singular_penalties": [] if smoothed is None else [smoothed]},
-        g_boundary=g_boundary,
-    )
+    return w, p, J, ca.vertcat(*g_list), mayer + b_term, lam_b, g_boundary, smoothed
 
 
 def _ipopt_options(tol: float, max_iter: int, print_level: int) -> dict[str, Any]:

@@ -60,7 +60,7 @@ from pathlib import Path
 import casadi as ca
 
 from ..io import atomic_write_text
-from . import background
+from . import background, kernels
 from .background import Abandoned
 
 #: Version of the cache layout and key recipe; bump to invalidate every object.
@@ -239,7 +239,8 @@ DERIVATIVES = {"hess_lag": "nlp_hess_l", "jac_g": "nlp_jac_g", "grad_f": "nlp_gr
 
 
 def variant(name: str, oracle: ca.Function, info: dict, options: dict,
-            derivatives: dict | None = None):
+            derivatives: dict | None = None,
+            symbolic: Callable[[], ca.Function] | None = None):
     """An IPOPT solver of the NLP that :func:`prepare` looked up (``info``), with ``options``.
 
     Compiled when its object is in the cache, else symbolic; nothing is compiled or
@@ -247,7 +248,10 @@ def variant(name: str, oracle: ca.Function, info: dict, options: dict,
     ``derivatives``, a dict the caller keeps for this NLP: the first symbolic solver
     fills it with its derivative functions (:data:`DERIVATIVES`) and the later ones are
     built with them (the same functions: the same iterates, without deriving the
-    Hessian of the Lagrangian and the Jacobian again).
+    Hessian of the Lagrangian and the Jacobian again).  ``symbolic``, when given,
+    returns the same NLP around compiled kernels (:mod:`.kernels`), which the symbolic
+    solvers then use when kernels are on (it is called once per ``derivatives``); a
+    kernel that does not compile leaves them on ``oracle``.
     """
     if info.get("compiled"):
         so = object_path(info["key"])
@@ -258,14 +262,32 @@ def variant(name: str, oracle: ca.Function, info: dict, options: dict,
                         reason=f"could not load {so.name}: {str(exc).splitlines()[0]}")
             so.unlink(missing_ok=True)
     if derivatives:
-        return ca.nlpsol(name, "ipopt", oracle, {**options, **derivatives})
-    solver = ca.nlpsol(name, "ipopt", oracle, options)
+        functions = {k: v for k, v in derivatives.items() if k != ORACLE}
+        return ca.nlpsol(name, "ipopt", derivatives.get(ORACLE, oracle),
+                         {**options, **functions})
+    solver = None
+    if symbolic is not None and kernels.enabled(info.get("mode")):
+        try:
+            with_kernels = symbolic()
+            solver = ca.nlpsol(name, "ipopt", with_kernels, options)
+        except RuntimeError as exc:      # a kernel's derivative did not compile
+            kernels.failed(exc)
+        else:
+            info["kernels"] = True
+            if derivatives is not None:
+                derivatives[ORACLE] = with_kernels
+    if solver is None:
+        solver = ca.nlpsol(name, "ipopt", oracle, options)
     if derivatives is not None:
         try:
             derivatives.update({o: solver.get_function(f) for o, f in DERIVATIVES.items()})
         except RuntimeError:             # a solver without one of them: derive each time
             derivatives.clear()
     return solver
+
+
+#: Key of ``derivatives`` (:func:`variant`) that holds the oracle its functions came from.
+ORACLE = "oracle"
 
 
 def upgrade(info: dict) -> bool:
@@ -328,6 +350,14 @@ def _enqueue(key: str, serialized: str) -> bool:
 SAVED_FRACTION = 0.45
 
 
+#: The same fraction for a symbolic solve around compiled kernels (:mod:`.kernels`), whose
+#: functions already run mostly as machine code: the compiled NLP saved -0.40 to 0.33 of
+#: the kernels' cold-solve CPU, about nothing on the median, over 8 to 64 intervals in
+#: both orders (benchmarks/bench_kernels.py); what it does save is building the solver
+#: (about 30 ms per NLP), which this small fraction stands for.
+KERNEL_SAVED_FRACTION = 0.05
+
+
 def note_use(info: dict, cpu_s: float) -> bool:
     """Account a symbolic solve of ``cpu_s`` CPU seconds of the NLP :func:`prepare` queued.
 
@@ -335,7 +365,8 @@ def note_use(info: dict, cpu_s: float) -> bool:
     NLP, what compiling them costs, its compilation moves to the normal priority
     (:func:`sstopt.solvers.background.note_use`); True when this solve did that.
     """
-    return background.note_use(info, cpu_s, SAVED_FRACTION)
+    fraction = KERNEL_SAVED_FRACTION if info.get("kernels") else SAVED_FRACTION
+    return background.note_use(info, cpu_s, fraction)
 
 
 def _compile_job(job: Path, alive: Callable[[], bool]) -> None:

@@ -46,6 +46,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .kernels import kernel
 from .radau import RadauMesh, _read_only, radau_matrices, radau_points
 
 
@@ -241,7 +242,7 @@ class PhaseBlock:
 
 
 def phase_block(phase: Any, mesh: RadauMesh, w, p, layout: PhaseLayout,
-                t0: Any = None) -> PhaseBlock:
+                t0: Any = None, kernels: str | None | bool = False) -> PhaseBlock:
     """Build the collocation block of ``phase`` on ``mesh`` inside the NLP vector ``w``.
 
     Parameters
@@ -257,6 +258,11 @@ def phase_block(phase: Any, mesh: RadauMesh, w, p, layout: PhaseLayout,
     t0 : casadi expression or float, optional
         The phase's start time, s; None (default) for 0, the single-phase clock (then
         ``tf`` is the duration itself, no addition in the graph).
+    kernels : False, None or str, optional
+        False (default): the phase's functions as ``SX`` functions.  Otherwise the
+        compile mode (None: ``$SSTOPT_COMPILE``) in which they are compiled kernels
+        (:func:`sstopt.solvers.kernels.kernel`): the same numbers, faster in CasADi's
+        virtual machine.
 
     Returns
     -------
@@ -268,6 +274,8 @@ def phase_block(phase: Any, mesh: RadauMesh, w, p, layout: PhaseLayout,
     C, B = radau_matrices(d)
     xs = ca.DM(np.asarray(phase.x_scale, float))
     fun = _scaled_functions(phase)
+    if kernels is not False:
+        fun = {k: kernel(f, mode=kernels) for k, f in fun.items()}
 
     duration = w[lay.idx_duration] * phase.tf_guess
     tf = duration if t0 is None else t0 + duration

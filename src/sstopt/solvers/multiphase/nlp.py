@@ -281,7 +281,9 @@ def _layouts(forms, meshes) -> tuple[dict[str, PhaseLayout], int, int]:
 
 
 def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph,
-           compile_mode) -> MultiPhaseTranscription:
+           compile_mode, kernels: str | None | bool = False) -> MultiPhaseTranscription:
+    """The multi-phase NLP; with ``kernels`` (the compile mode) only its oracle, around
+    compiled kernels (:func:`.layout.phase_block`), for the symbolic solvers."""
     order = tuple(forms)
     layouts, n_blocks, n_dyn = _layouts(forms, meshes)
     idx_t0 = {n: n_blocks + k for k, n in enumerate(order)}
@@ -290,7 +292,7 @@ def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph
     w = sym.sym("w", n_w)
     p = sym.sym("p", problem.n_p)
     blocks = {n: phase_block(forms[n], meshes[n], w, p, layouts[n],
-                             t0=w[idx_t0[n]] * t_scale) for n in order}
+                             t0=w[idx_t0[n]] * t_scale, kernels=kernels) for n in order}
     ends = {n: Ends(t0=b.t0, tf=b.tf, x0=b.x0, xf=b.xf) for n, b in blocks.items()}
     rows = [r for n in order for r in blocks[n].rows]
 
@@ -322,6 +324,8 @@ def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph
     knots = [r for n in order for r in blocks[n].knot_rows]
     g = ca.vertcat(*rows, g_ends, *knots)
     oracle = ca.Function("nlp", [w, p], [J, g], ["x", "p"], ["f", "g"])
+    if kernels is not False:
+        return oracle
     opts = _ipopt_options(tol, max_iter, print_level)
     info = compiled.prepare(oracle, mode=compile_mode)
 
@@ -339,7 +343,13 @@ def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph
     endpoint_gradient = ca.Function("dG", [flat, ps, ls], [ca.gradient(G_plain, flat)])
     G_w = problem.cost(ends, p) + ca.dot(lam_e, g_ends)
     terminal = ca.Function("terminal", [w, p, lam_e], [ca.gradient(G_w, w)])
+    def symbolic_oracle() -> ca.Function:
+        return _build(problem, forms, meshes, t_scale, tol=tol, max_iter=max_iter,
+                      print_level=print_level, graph=graph, compile_mode=compile_mode,
+                      kernels=compile_mode)
+
     stats = {"compile": info, "ipopt_options": opts, "oracle": oracle,
+             "symbolic_oracle": symbolic_oracle,
              "endpoint_gradient": endpoint_gradient, "terminal_gradient": terminal,
              "singular_penalties": penalties}
     n_g = int(g.shape[0])
