@@ -123,6 +123,42 @@ def test_an_interrupted_compiler_raises_the_interrupt(cache, tmp_path, monkeypat
     assert kernels.off_reason() is None                # an interrupt is not a failure
 
 
+_OTHER = """
+import sys
+from sstopt.solvers import kernels
+sys.path.insert(0, sys.argv[1])
+from test_kernels import _function
+assert kernels.kernel(_function(), mode="sync") is not None
+"""
+
+
+def test_a_kernel_another_process_compiles_is_not_waited_for(cache, tmp_path, monkeypatch):
+    import subprocess
+    import sys
+    import time
+
+    slow = _compiler(tmp_path, f'sleep 3; exec {compiled.compiler()} "$@"')
+    monkeypatch.setenv("SSTOPT_CC", slow)
+    other = subprocess.Popen([sys.executable, "-c", _OTHER, os.path.dirname(__file__)],
+                             env=os.environ)
+    try:
+        deadline = time.monotonic() + 20
+        while not list((cache / "kernels").glob("*.lock")) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert list((cache / "kernels").glob("*.lock")), "the other process never compiled"
+        f = _function()
+        t0 = time.monotonic()
+        assert kernels.kernel(f, mode="sync") is f          # busy: the symbolic function
+        assert time.monotonic() - t0 < 2.0
+        assert kernels.off_reason() is None and kernels.enabled("sync")
+    finally:
+        assert other.wait(timeout=60) == 0
+    assert _calls(tmp_path) == 1                            # the other process's compile
+    k = kernels.kernel(f, mode="sync")                      # now the cached object
+    assert k is not f and _calls(tmp_path) == 1
+    assert not list((cache / "kernels").glob("*.lock"))
+
+
 def test_the_workdir_is_per_process_and_goes_at_exit(cache):
     kernels.kernel(_function(), mode="sync")
     path = kernels._workdir()
@@ -140,12 +176,13 @@ def test_an_nlp_around_kernels_iterates_as_the_symbolic_one(cache):
     w0 = tr.pack(pr.initial_guess())
     plain = tr.solve(w0)
     lay = PhaseLayout.single(pr, mesh)
-    w, p, J, g, *_ = _graph(pr, mesh, lay, "MX", kernels="sync")
+    w, p, J, g, *_ = _graph(pr, mesh, lay, "MX", kernel_mode="sync")
     with_kernels = ca.Function("nlp", [w, p], [J, g], ["x", "p"], ["f", "g"])
     info = {"compiled": False, "mode": "sync"}
     derivatives: dict = {}
     solver = compiled.variant("k", tr.stats["oracle"], info, tr.stats["ipopt_options"],
-                              derivatives, symbolic=lambda: with_kernels)
+                              derivatives, symbolic=kernels.nlp_solver(lambda: with_kernels,
+                                                                       "sync"))
     assert info["kernels"] and derivatives[compiled.ORACLE] is with_kernels
     lbx, ubx, lbg, ubg = tr.bounds()
     out = solver(x0=np.clip(w0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
@@ -154,7 +191,7 @@ def test_an_nlp_around_kernels_iterates_as_the_symbolic_one(cache):
     np.testing.assert_array_equal(np.asarray(out["x"]).ravel(), plain.w)
     np.testing.assert_array_equal(np.asarray(out["lam_g"]).ravel(), plain.lam_g)
     again = compiled.variant("k2", tr.stats["oracle"], info, tr.stats["ipopt_options"],
-                             derivatives, symbolic=lambda: pytest.fail("built twice"))
+                             derivatives, symbolic=lambda *_: pytest.fail("built twice"))
     assert again.name() == "k2"
 
 

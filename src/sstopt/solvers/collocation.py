@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 
 from ..problem.ocp import InitialGuess, OptimalControlProblem
-from . import compiled, singular_mesh
+from . import compiled, kernels, singular_mesh
 from .layout import PhaseLayout, phase_block
 from .radau import RadauMesh, radau_matrices
 
@@ -258,7 +258,7 @@ class Transcription:
                 opts["ipopt.max_wall_time"] = float(wall_time)
             variants[key] = compiled.variant("colloc", self.stats["oracle"], info, opts,
                                              self.stats.setdefault("derivatives", {}),
-                                             symbolic=self.stats.get("symbolic_oracle"))
+                                             symbolic=self.stats.get("kernel_solver"))
         return variants[key]
 
     # ---- costates ---------------------------------------------------------
@@ -404,26 +404,26 @@ def _build(pr: OptimalControlProblem, mesh: RadauMesh, *, tol: float, max_iter: 
 
     def symbolic_oracle() -> ca.Function:
         """The same NLP around compiled kernels (:mod:`.kernels`), for the symbolic solvers."""
-        w_k, p_k, J_k, g_k, *_ = _graph(pr, mesh, lay, graph, kernels=compile_mode)
+        w_k, p_k, J_k, g_k, *_ = _graph(pr, mesh, lay, graph, kernel_mode=compile_mode)
         return ca.Function("nlp", [w_k, p_k], [J_k, g_k], ["x", "p"], ["f", "g"])
 
     return Transcription(
         problem=pr, mesh=mesh, layout=lay, n_w=lay.n_w, n_g=int(g.shape[0]), build_s=0.0,
         stats={"terminal_gradient": terminal, "compile": compile_info, "ipopt_options": opts,
-               "oracle": oracle, "symbolic_oracle": symbolic_oracle,
+               "oracle": oracle, "kernel_solver": kernels.nlp_solver(symbolic_oracle, compile_mode),
                "singular_penalties": [] if smoothed is None else [smoothed]},
         g_boundary=g_boundary,
     )
 
 
 def _graph(pr: OptimalControlProblem, mesh: RadauMesh, lay: PhaseLayout, graph: str,
-           kernels: str | None | bool = False) -> tuple:
+           kernel_mode: str | None | bool = False) -> tuple:
     """The NLP's expressions: ``(w, p, J, g, terminal Lagrangian, lam_b, g_boundary,
-    smoothed)``; ``kernels`` (False, or the compile mode) as :func:`.layout.phase_block`."""
+    smoothed)``; ``kernel_mode`` (False, or the compile mode) as :func:`.layout.phase_block`."""
     sym = ca.MX if graph == "MX" else ca.SX
     w = sym.sym("w", lay.n_w)
     p = sym.sym("p", pr.n_p)
-    blk = phase_block(pr, mesh, w, p, lay, kernels=kernels)
+    blk = phase_block(pr, mesh, w, p, lay, kernel_mode=kernel_mode)
     g_list = list(blk.rows)
     mayer = pr.objective(blk.xf, blk.tf)
     J = mayer if blk.lagrange is None else mayer + blk.lagrange

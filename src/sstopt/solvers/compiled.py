@@ -60,7 +60,7 @@ from pathlib import Path
 import casadi as ca
 
 from ..io import atomic_write_text
-from . import background, kernels
+from . import background
 from .background import Abandoned
 
 #: Version of the cache layout and key recipe; bump to invalidate every object.
@@ -240,7 +240,7 @@ DERIVATIVES = {"hess_lag": "nlp_hess_l", "jac_g": "nlp_jac_g", "grad_f": "nlp_gr
 
 def variant(name: str, oracle: ca.Function, info: dict, options: dict,
             derivatives: dict | None = None,
-            symbolic: Callable[[], ca.Function] | None = None):
+            symbolic: Callable[[str, dict], tuple | None] | None = None):
     """An IPOPT solver of the NLP that :func:`prepare` looked up (``info``), with ``options``.
 
     Compiled when its object is in the cache, else symbolic; nothing is compiled or
@@ -248,10 +248,10 @@ def variant(name: str, oracle: ca.Function, info: dict, options: dict,
     ``derivatives``, a dict the caller keeps for this NLP: the first symbolic solver
     fills it with its derivative functions (:data:`DERIVATIVES`) and the later ones are
     built with them (the same functions: the same iterates, without deriving the
-    Hessian of the Lagrangian and the Jacobian again).  ``symbolic``, when given,
-    returns the same NLP around compiled kernels (:mod:`.kernels`), which the symbolic
-    solvers then use when kernels are on (it is called once per ``derivatives``); a
-    kernel that does not compile leaves them on ``oracle``.
+    Hessian of the Lagrangian and the Jacobian again).  ``symbolic(name, options)``,
+    when given, returns ``(solver, oracle)``, a symbolic solver of the same NLP around
+    compiled kernels and its oracle (:func:`.kernels.nlp_solver`), or None; the later
+    symbolic solvers are then built on that oracle (``info["kernels"]`` says so).
     """
     if info.get("compiled"):
         so = object_path(info["key"])
@@ -265,18 +265,13 @@ def variant(name: str, oracle: ca.Function, info: dict, options: dict,
         functions = {k: v for k, v in derivatives.items() if k != ORACLE}
         return ca.nlpsol(name, "ipopt", derivatives.get(ORACLE, oracle),
                          {**options, **functions})
-    solver = None
-    if symbolic is not None and kernels.enabled(info.get("mode")):
-        try:
-            with_kernels = symbolic()
-            solver = ca.nlpsol(name, "ipopt", with_kernels, options)
-        except RuntimeError as exc:      # a kernel's derivative did not compile
-            kernels.failed(exc)
-        else:
-            info["kernels"] = True
-            if derivatives is not None:
-                derivatives[ORACLE] = with_kernels
-    if solver is None:
+    found = symbolic(name, options) if symbolic is not None else None
+    if found is not None:
+        solver, with_kernels = found
+        info["kernels"] = True
+        if derivatives is not None:
+            derivatives[ORACLE] = with_kernels
+    else:
         solver = ca.nlpsol(name, "ipopt", oracle, options)
     if derivatives is not None:
         try:

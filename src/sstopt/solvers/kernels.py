@@ -36,15 +36,18 @@ import os
 import shlex
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
 
 from . import compiled
 
-#: The compiler command's script (POSIX shell) and the marker it leaves when interrupted.
+#: The compiler command's script (POSIX shell) and the markers it leaves when it was
+#: interrupted, or found another process compiling the same object.
 SCRIPT = Path(__file__).with_name("kernel_cc.sh")
 INTERRUPTED = "interrupted"
+BUSY = "busy"
 
 #: Compiler flags of the kernels (as :data:`.compiled.CFLAGS`: -O1).
 KERNEL_FLAGS = ("-O1",)
@@ -122,8 +125,32 @@ def kernel(fn: ca.Function, options: dict | None = None, *, mode: str | None = N
     return hit
 
 
+def nlp_solver(build: Callable[[], ca.Function], mode: str | None = None
+               ) -> Callable[[str, dict], tuple | None]:
+    """The ``symbolic`` hook of :func:`.compiled.variant` for an NLP whose oracle around
+    kernels ``build()`` returns (built only when a symbolic solver is wanted).
+
+    The hook returns ``(solver, oracle)``, an IPOPT solver of that oracle with the
+    options it is given, or None when kernels are off (``mode``, :func:`enabled`) or one
+    of the derivatives its solver asks for does not compile (:func:`failed`).
+    """
+    def solver(name: str, options: dict) -> tuple | None:
+        if not enabled(mode):
+            return None
+        try:
+            oracle = build()
+            return ca.nlpsol(name, "ipopt", oracle, options), oracle
+        except RuntimeError as exc:
+            failed(exc)                      # KeyboardInterrupt if it was interrupted
+            return None
+    return solver
+
+
 def failed(exc: BaseException) -> None:
     """A kernel (or a derivative of one) did not compile: kernels off for the process.
+
+    Unless another process was compiling the same object (the script's lock): then this
+    one goes on with the symbolic function and asks again next time.
 
     Raises
     ------
@@ -131,10 +158,13 @@ def failed(exc: BaseException) -> None:
         When the cause was the user's interrupt reaching the compiler (the process
         itself ignores it while CasADi waits for the compiler: ``system(3)``).
     """
-    marker = Path(_WORKDIR[0]) / INTERRUPTED if _WORKDIR_PID == [os.getpid()] else None
-    if marker is not None and marker.exists():
-        marker.unlink(missing_ok=True)
+    here = Path(_WORKDIR[0]) if _WORKDIR_PID == [os.getpid()] else None
+    if here is not None and (here / INTERRUPTED).exists():
+        (here / INTERRUPTED).unlink(missing_ok=True)
         raise KeyboardInterrupt("the kernel compiler was interrupted")
+    if here is not None and (here / BUSY).exists():
+        (here / BUSY).unlink(missing_ok=True)           # another process compiles it
+        return
     if not _OFF:
         _OFF.append(f"a kernel did not compile: {str(exc).splitlines()[0] if str(exc) else exc}")
 
@@ -179,4 +209,4 @@ def reset() -> None:
 
 
 __all__ = ["KERNEL_FLAGS", "KERNEL_MAX_INSTRUCTIONS", "enabled", "failed", "jit_options",
-           "kernel", "off_reason", "reset"]
+           "kernel", "nlp_solver", "off_reason", "reset"]

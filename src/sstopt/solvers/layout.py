@@ -242,7 +242,7 @@ class PhaseBlock:
 
 
 def phase_block(phase: Any, mesh: RadauMesh, w, p, layout: PhaseLayout,
-                t0: Any = None, kernels: str | None | bool = False) -> PhaseBlock:
+                t0: Any = None, kernel_mode: str | None | bool = False) -> PhaseBlock:
     """Build the collocation block of ``phase`` on ``mesh`` inside the NLP vector ``w``.
 
     Parameters
@@ -258,7 +258,7 @@ def phase_block(phase: Any, mesh: RadauMesh, w, p, layout: PhaseLayout,
     t0 : casadi expression or float, optional
         The phase's start time, s; None (default) for 0, the single-phase clock (then
         ``tf`` is the duration itself, no addition in the graph).
-    kernels : False, None or str, optional
+    kernel_mode : False, None or str, optional
         False (default): the phase's functions as ``SX`` functions.  Otherwise the
         compile mode (None: ``$SSTOPT_COMPILE``) in which they are compiled kernels
         (:func:`sstopt.solvers.kernels.kernel`): the same numbers, faster in CasADi's
@@ -274,8 +274,8 @@ def phase_block(phase: Any, mesh: RadauMesh, w, p, layout: PhaseLayout,
     C, B = radau_matrices(d)
     xs = ca.DM(np.asarray(phase.x_scale, float))
     fun = _scaled_functions(phase)
-    if kernels is not False:
-        fun = {k: kernel(f, mode=kernels) for k, f in fun.items()}
+    if kernel_mode is not False:
+        fun = {k: kernel(f, mode=kernel_mode) for k, f in fun.items()}
 
     duration = w[lay.idx_duration] * phase.tf_guess
     tf = duration if t0 is None else t0 + duration

@@ -30,7 +30,7 @@ import numpy as np
 
 from ...problem.ocp import InitialGuess, OptimalControlProblem
 from ...problem.phases import Ends, MultiPhaseProblem
-from .. import compiled, singular_mesh
+from .. import compiled, kernels, singular_mesh
 from ..collocation import Transcription, _ipopt_options
 from ..interpolate import PrimalDualPoint, interpolate
 from ..layout import PhaseLayout, phase_block
@@ -281,8 +281,8 @@ def _layouts(forms, meshes) -> tuple[dict[str, PhaseLayout], int, int]:
 
 
 def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph,
-           compile_mode, kernels: str | None | bool = False) -> MultiPhaseTranscription:
-    """The multi-phase NLP; with ``kernels`` (the compile mode) only its oracle, around
+           compile_mode, kernel_mode: str | None | bool = False) -> MultiPhaseTranscription:
+    """The multi-phase NLP; with ``kernel_mode`` (the compile mode) only its oracle, around
     compiled kernels (:func:`.layout.phase_block`), for the symbolic solvers."""
     order = tuple(forms)
     layouts, n_blocks, n_dyn = _layouts(forms, meshes)
@@ -292,7 +292,7 @@ def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph
     w = sym.sym("w", n_w)
     p = sym.sym("p", problem.n_p)
     blocks = {n: phase_block(forms[n], meshes[n], w, p, layouts[n],
-                             t0=w[idx_t0[n]] * t_scale, kernels=kernels) for n in order}
+                             t0=w[idx_t0[n]] * t_scale, kernel_mode=kernel_mode) for n in order}
     ends = {n: Ends(t0=b.t0, tf=b.tf, x0=b.x0, xf=b.xf) for n, b in blocks.items()}
     rows = [r for n in order for r in blocks[n].rows]
 
@@ -324,7 +324,7 @@ def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph
     knots = [r for n in order for r in blocks[n].knot_rows]
     g = ca.vertcat(*rows, g_ends, *knots)
     oracle = ca.Function("nlp", [w, p], [J, g], ["x", "p"], ["f", "g"])
-    if kernels is not False:
+    if kernel_mode is not False:
         return oracle
     opts = _ipopt_options(tol, max_iter, print_level)
     info = compiled.prepare(oracle, mode=compile_mode)
@@ -346,10 +346,10 @@ def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph
     def symbolic_oracle() -> ca.Function:
         return _build(problem, forms, meshes, t_scale, tol=tol, max_iter=max_iter,
                       print_level=print_level, graph=graph, compile_mode=compile_mode,
-                      kernels=compile_mode)
+                      kernel_mode=compile_mode)
 
     stats = {"compile": info, "ipopt_options": opts, "oracle": oracle,
-             "symbolic_oracle": symbolic_oracle,
+             "kernel_solver": kernels.nlp_solver(symbolic_oracle, compile_mode),
              "endpoint_gradient": endpoint_gradient, "terminal_gradient": terminal,
              "singular_penalties": penalties}
     n_g = int(g.shape[0])
