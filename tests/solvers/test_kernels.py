@@ -237,3 +237,44 @@ def test_a_solve_around_kernels_counts_what_compiling_would_still_save(monkeypat
     compiled.note_use({}, 1.0)
     assert seen == [compiled.KERNEL_SAVED_FRACTION, compiled.SAVED_FRACTION]
     assert compiled.KERNEL_SAVED_FRACTION < compiled.SAVED_FRACTION
+
+
+def test_a_large_kernel_source_compiles_at_o0(cache, tmp_path, monkeypatch):
+    monkeypatch.setenv("SSTOPT_CC", _compiler(tmp_path, f'exec {compiled.compiler()} "$@"'))
+    kernels.kernel(_function("small"), mode="sync")
+    monkeypatch.setenv("SSTOPT_KERNEL_O0_BYTES", "10")
+    kernels.kernel(_function("large"), mode="sync")
+    first, second = (tmp_path / "calls").read_text().splitlines()
+    assert "-O1" in first.split() and "-O0" not in first.split()
+    assert "-O0" in second.split() and "-O1" not in second.split()
+
+
+def test_a_shooter_around_kernels_gives_the_symbolic_numbers(cache, monkeypatch):
+    from sstopt.problem.brachistochrone import brachistochrone_problem
+    from sstopt.solvers.indirect import IndirectOptions, make_setup
+    from sstopt.solvers.indirect.shooter import clear_cache as clear_shooters
+
+    def evaluate():
+        setup = make_setup(brachistochrone_problem(), IndirectOptions(steps=16))
+        z = np.array([-0.3, -0.1, 0.05, 1.0])[:setup.layout.n_z]
+        return setup, [*setup.residual_jacobian(z), setup.residual(z + 1e-3),
+                       setup.trajectory(z)["x"]]
+
+    monkeypatch.setenv("SSTOPT_COMPILE", "off")
+    clear_shooters()
+    _, ref = evaluate()
+    monkeypatch.setattr(background, "enqueue", lambda *a, **k: False)   # no worker
+    monkeypatch.setenv("SSTOPT_COMPILE", "async")
+    clear_shooters()
+    setup, got = evaluate()
+    clear_shooters()
+    assert setup.shooter._kernel_graph and list((cache / "kernels").glob("*.so"))
+    for a, b in zip(got, ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+    # what the compiled object would be generated from: the graph without kernels
+    from sstopt.solvers.indirect import shooter as shooter_module
+
+    monkeypatch.setattr(shooter_module, "kernel",
+                        lambda *a, **k: pytest.fail("the plain graph asked for a kernel"))
+    plain = setup.shooter._plain("rJ")
+    assert plain is not setup.shooter._symbolic("rJ") and plain.name() == "shoot_rJ"
