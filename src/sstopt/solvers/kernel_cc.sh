@@ -45,19 +45,6 @@ fi
 if [ -z "$src" ] || [ -z "$obj" ]; then
     exec "$@"
 fi
-# a large source (a derivative in many directions) at -O0: 3-5x faster to compile
-size=$(wc -c < "$src")
-if [ "$size" -gt "${SSTOPT_KERNEL_O0_BYTES:-200000}" ]; then
-    n=$#
-    i=0
-    for a in "$@"; do
-        [ "$a" = "-O1" ] && a=-O0
-        set -- "$@" "$a"
-        i=$((i + 1))
-        [ $i -ge $n ] && break
-    done
-    shift $n
-fi
 key=$(
     {
         printf '%s\n' "$stamp"

@@ -49,8 +49,7 @@ SCRIPT = Path(__file__).with_name("kernel_cc.sh")
 INTERRUPTED = "interrupted"
 BUSY = "busy"
 
-#: Compiler flags of the kernels (as :data:`.compiled.CFLAGS`: -O1); a source larger than
-#: ``$SSTOPT_KERNEL_O0_BYTES`` (200,000) is compiled at -O0 by ``kernel_cc.sh``.
+#: Compiler flags of the kernels (as :data:`.compiled.CFLAGS`: -O1).
 KERNEL_FLAGS = ("-O1",)
 
 #: Largest kernel compiled, in ``SX`` instructions (``Function.n_instructions``): a

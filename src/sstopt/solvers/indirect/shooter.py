@@ -35,7 +35,6 @@ unknowns, with continuity residuals.
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import time
 from collections.abc import Sequence
@@ -45,8 +44,6 @@ import casadi as ca
 import numpy as np
 
 from ...problem.ocp import OptimalControlProblem
-from .. import kernels
-from ..kernels import kernel
 from . import native
 from .control import SX_OPTIONS, least_hamiltonian, newton_control
 from .hamiltonian import Canonical
@@ -99,8 +96,6 @@ class Shooter:
             self._opts = {"jit": True, "compiler": "shell", "jit_cleanup": True,
                           "jit_options": {"flags": ["-O1"], "verbose": False}}
         self._exprs: dict[str, Any] | None = None      # the graph, built on first need
-        self._kernels = True        # the graph around compiled kernels (:mod:`..kernels`)
-        self._kernel_graph = False  # whether the graph built has them
         self._functions: dict[str, ca.Function] = {}
         self._symbolic_functions: dict[str, ca.Function] = {}
         self._native_key: str | None = None
@@ -289,10 +284,7 @@ class Shooter:
         M = lay.segments
         n_seg = lay.steps // M
         S = ca.DM(np.asarray(lay.scales, float))
-        # the step as a compiled kernel (the same numbers) unless the whole function is jit
-        step = self._step if self._opts or not self._kernels else kernel(self._step, SX_OPTIONS)
-        self._kernel_graph = step is not self._step
-        acc = step.mapaccum("rk4_segment", n_seg, [0, 1], [0, 1])
+        acc = self._step.mapaccum("rk4_segment", n_seg, [0, 1], [0, 1])
 
         segment = self._segment_function(acc, n_seg)
 
@@ -354,7 +346,7 @@ class Shooter:
                 fn, info = None, {"compiled": False, "reason": "jit"}
             else:
                 t0 = time.perf_counter()
-                fn, info = native.lookup(name, self.key_material, self._plain,
+                fn, info = native.lookup(name, self.key_material, self._symbolic,
                                          key=self._native_key)
                 self._native_key = info.get("shooter_key")
                 info["lookup_s"] = time.perf_counter() - t0
@@ -387,30 +379,7 @@ class Shooter:
         return f"{self._parts_digest}\0{self.layout!r}"
 
     def _symbolic(self, name: str) -> ca.Function:
-        """The function ``name`` in CasADi's virtual machine (built once); around compiled
-        kernels unless one does not compile (then without, for this shooter)."""
-        try:
-            return self._symbolic_built(name)
-        except RuntimeError as exc:
-            if not self._kernels or self._opts:
-                raise
-            kernels.failed(exc)                      # KeyboardInterrupt if interrupted
-            self._kernels, self._exprs = False, None
-            self._symbolic_functions.clear()
-            return self._symbolic_built(name)
-
-    def _plain(self, name: str) -> ca.Function:
-        """The function ``name`` without compiled kernels: what :mod:`.native` generates
-        its C from (a graph of plain ``SX`` functions, serialized for the background
-        compiler); the symbolic function itself when that has no kernels."""
-        fn = self._symbolic(name)
-        if not self._kernel_graph:
-            return fn
-        twin = copy.copy(self)
-        twin._kernels, twin._exprs, twin._symbolic_functions = False, None, {}
-        return twin._symbolic(name)
-
-    def _symbolic_built(self, name: str) -> ca.Function:
+        """The function ``name`` in CasADi's virtual machine (built once)."""
         fn = self._symbolic_functions.get(name)
         if fn is None:
             e = self._graph()
@@ -440,7 +409,7 @@ class Shooter:
         seeds = [ca.DM.zeros(v.size1(), v.size2() * (nz + 1)) for v in self._inputs]
         seeds[0] = ca.horzcat(ca.DM.eye(nz), ca.DM.zeros(nz, 1))
         seeds[4] = ca.horzcat(ca.DM.zeros(1, nz), ca.DM.ones(1, 1))     # L_given
-        sens = self._symbolic_built("r").forward(nz + 1)(*self._inputs, r, *seeds)
+        sens = self._symbolic("r").forward(nz + 1)(*self._inputs, r, *seeds)
         return sens[:, :nz], sens[:, nz]
 
     def residual(self, z: np.ndarray, args: Sequence[Any]) -> np.ndarray:
