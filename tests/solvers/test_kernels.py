@@ -176,14 +176,15 @@ def test_an_nlp_around_kernels_iterates_as_the_symbolic_one(cache):
     w0 = tr.pack(pr.initial_guess())
     plain = tr.solve(w0)
     lay = PhaseLayout.single(pr, mesh)
-    w, p, J, g, *_ = _graph(pr, mesh, lay, "MX", kernel_mode="sync")
-    with_kernels = ca.Function("nlp", [w, p], [J, g], ["x", "p"], ["f", "g"])
+    def with_kernels():
+        w, p, J, g, *_ = _graph(pr, mesh, lay, "MX", kernel_mode="sync")
+        return ca.Function("nlp", [w, p], [J, g], ["x", "p"], ["f", "g"])
+
     info = {"compiled": False, "mode": "sync"}
     derivatives: dict = {}
     solver = compiled.variant("k", tr.stats["oracle"], info, tr.stats["ipopt_options"],
-                              derivatives, symbolic=kernels.nlp_solver(lambda: with_kernels,
-                                                                       "sync"))
-    assert info["kernels"] and derivatives[compiled.ORACLE] is with_kernels
+                              derivatives, symbolic=kernels.nlp_solver(with_kernels, "sync"))
+    assert info["kernels"] and derivatives[compiled.ORACLE] is not tr.stats["oracle"]
     lbx, ubx, lbg, ubg = tr.bounds()
     out = solver(x0=np.clip(w0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
                  p=pr.parameter_values)
@@ -198,6 +199,7 @@ def test_an_nlp_around_kernels_iterates_as_the_symbolic_one(cache):
 def test_the_default_mode_solves_with_kernels(cache, monkeypatch):
     """``transcribe`` in a compiling mode: a miss solves symbolically around the kernels."""
     monkeypatch.setattr(compiled, "_enqueue", lambda key, serialized: False)   # no worker
+    monkeypatch.setattr(kernels, "KERNEL_PAYS_S", 0.0)         # paid for at once
     pr = ascent_problem(load_case("baseline"))
     mesh = RadauMesh.uniform(8, 5)
     tr = transcribe(pr, mesh, compile_mode="async")
@@ -217,6 +219,7 @@ def test_a_multiphase_nlp_solves_around_kernels_with_the_same_answer(cache, monk
     from sstopt.problem.library.phased import split
 
     monkeypatch.setattr(compiled, "_enqueue", lambda key, serialized: False)
+    monkeypatch.setattr(kernels, "KERNEL_PAYS_S", 0.0)
     problem = split(brachistochrone_problem(), 0, 5.0, time_cost=True)
     monkeypatch.setenv("SSTOPT_COMPILE", "off")
     ref = sstopt.solve(problem)
@@ -237,3 +240,29 @@ def test_a_solve_around_kernels_counts_what_compiling_would_still_save(monkeypat
     compiled.note_use({}, 1.0)
     assert seen == [compiled.KERNEL_SAVED_FRACTION, compiled.SAVED_FRACTION]
     assert compiled.KERNEL_SAVED_FRACTION < compiled.SAVED_FRACTION
+
+
+def test_the_default_mode_compiles_kernels_once_they_pay(cache):
+    """"async": no kernel until the process's symbolic solves have cost KERNEL_PAYS_S, or
+    another process has compiled it (its .ready file)."""
+    f = _function()
+    assert kernels.kernel(f, mode="async") is f                # nothing spent yet
+    kernels.note_symbolic(0.5 * kernels.KERNEL_PAYS_S)
+    assert kernels.kernel(f, mode="async") is f
+    w, p = ca.MX.sym("w", 4), ca.MX.sym("p", 0)
+
+    def build():
+        k = kernels.kernel(f, mode="async")
+        return ca.Function("nlp", [w, p], [ca.sumsqr(k(w[:3], w[3])), w[0]],
+                           ["x", "p"], ["f", "g"])
+
+    options = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
+    assert kernels.nlp_solver(build, "async")("s", options) is None    # no kernel in it
+    kernels.note_symbolic(0.5 * kernels.KERNEL_PAYS_S)
+    solver, oracle = kernels.nlp_solver(build, "async")("s", options)
+    assert solver.name() == "s"
+    x0 = [1.0, 0.5, 0.2, 2.0]
+    assert float(oracle(x0, [])[0]) == float(ca.sumsqr(f(x0[:3], x0[3])))
+    assert list((cache / "kernels").glob("*.ready"))
+    kernels.reset()                                           # a new process: nothing spent
+    assert kernels.kernel(f, mode="async") is not f           # ready: compiled elsewhere

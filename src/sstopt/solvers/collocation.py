@@ -209,7 +209,11 @@ class Transcription:
         t0, c0 = time.perf_counter(), time.process_time()
         out = solver(**args)
         elapsed = time.perf_counter() - t0
-        compiled.note_use(self.stats["compile"], time.process_time() - c0)   # symbolic: pays?
+        cpu = time.process_time() - c0
+        info = self.stats["compile"]
+        compiled.note_use(info, cpu)                        # symbolic: does compiling pay?
+        if not info.get("compiled") and not info.get("kernels"):
+            kernels.note_symbolic(cpu)                      # do kernels?
         st = solver.stats()
         if st["return_status"] == "NonIpopt_Exception_Thrown":
             # CasADi caught a SIGINT/SIGTERM (KeyboardInterruptException) and stopped

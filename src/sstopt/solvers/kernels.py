@@ -1,26 +1,30 @@
 """Compiled kernels: the small scalar functions at the leaves of a symbolic graph, as machine code.
 
-A symbolic NLP (:mod:`.collocation`, :mod:`.multiphase`) or shooting function
-(:mod:`.indirect.shooter`) is an ``MX`` graph around a few small ``SX`` functions that
-it maps over the mesh or accumulates over the steps: the scaled dynamics, path and
-running cost at one collocation point, one integration step.  CasADi's virtual
+A symbolic NLP (:mod:`.collocation`, :mod:`.multiphase`) is an ``MX`` graph around a
+few small ``SX`` functions that it maps over the mesh: the scaled dynamics, path and
+running cost at one collocation point (:func:`.layout.phase_block`).  CasADi's virtual
 machine spends most of a symbolic solve inside those functions and their
 derivatives.  :func:`kernel` returns a copy of such a function that CasADi compiles
 (its ``jit``, with the ``shell`` importer); the derivative functions that the NLP's
-Hessian and Jacobian, or the shooting Jacobian, ask of it are compiled in turn, when
-first asked for.  The copy computes with the same operations in the same order, and
-the graph around it is unchanged.
+Hessian and Jacobian ask of it are compiled in turn, when first asked for.  The copy
+computes with the same operations in the same order, and the graph around it is
+unchanged: the same iterates, bit for bit.
 
 Where the whole NLP's compiled object is not in the cache (:mod:`.compiled`), this
-makes a symbolic solve run at about the compiled speed: a kernel family costs about
-a second of compiler time once, whatever the mesh, against the several seconds that
-compiling each mesh's NLP costs (README, Performance).
+makes a symbolic solve run at about the compiled NLP's speed: the ascent's kernels
+cost about 2 s of compiler CPU once per machine, whatever the mesh, against 2-17 s
+for compiling each mesh's NLP (benchmarks/bench_kernels.py, README Performance).
+The indirect shooting does not use them: its step's derivative in every shooting
+direction is a 450 kB source (4-7 s to compile at -O1, 1.4-1.8 s at -O0), and a
+process that has to queue the shooting's compiled object would build its graph twice
+(with and without kernels), which cost a first ``reproduce`` more than the kernels
+saved (benchmarks/README.md).
 
 The objects are cached on disk (``<cache>/kernels``) by the SHA-256 of their C
 source, the compiler's identity and flags (the compiler command is
 ``kernel_cc.sh``, a POSIX shell script), so each kernel compiles once per
-machine; CasADi writes its sources and libraries into a directory of this process,
-removed at exit.
+machine, by one process at a time; CasADi writes its sources and libraries into a
+directory of this process, removed at exit.
 
 Kernels are used in the modes that compile (``SSTOPT_COMPILE`` "async", "sync",
 "fill") when a C compiler works; never in "off" or "cached".  A kernel that fails to
@@ -54,12 +58,24 @@ KERNEL_FLAGS = ("-O1",)
 
 #: Largest kernel compiled, in ``SX`` instructions (``Function.n_instructions``): a
 #: larger function (a user's deck of thousands of operations) stays symbolic, so that
-#: no derivative of it takes the compiler minutes.  The ascent's dynamics have about
-#: 500, its integration step about 10,000.
-KERNEL_MAX_INSTRUCTIONS = 100_000
+#: its derivatives never take the compiler minutes.  The ascent's scaled dynamics have
+#: 137 instructions; they and the four derivatives its NLP asks for are 7-79 kB of C,
+#: 2.0-2.2 s of compiler CPU in all (benchmarks/bench_kernels.py): the limit, about 7
+#: times that, bounds the one compile to some 15 s.
+KERNEL_MAX_INSTRUCTIONS = 1_000
 
 #: The process's kernels by the SHA-256 of the serialized function (and its options).
 _MEMO: dict[str, ca.Function] = {}
+
+#: Symbolic NLP CPU seconds after which the default mode compiles kernels: what compiling
+#: the ascent's kernels costs (2.0-2.2 s of compiler CPU, benchmarks/bench_kernels.py),
+#: which they then save within a few seconds of symbolic solving (they halve it).
+KERNEL_PAYS_S = 2.0
+
+#: This process's symbolic NLP CPU seconds without kernels (:func:`note_symbolic`), and the
+#: number of kernels handed out (:func:`kernel`).
+_SYMBOLIC_S: list[float] = [0.0]
+_HANDED: list[int] = [0]
 
 #: Why kernels are off in this process (empty while they are on).
 _OFF: list[str] = []
@@ -100,7 +116,8 @@ def kernel(fn: ca.Function, options: dict | None = None, *, mode: str | None = N
     casadi.Function
         The copy, with the same inputs, outputs and names, compiled on construction;
         ``fn`` when kernels are off, ``fn`` is not ``SX`` or is larger than
-        :data:`KERNEL_MAX_INSTRUCTIONS`, or compiling failed (:func:`failed`).
+        :data:`KERNEL_MAX_INSTRUCTIONS`, compiling it has not paid yet ("async":
+        :func:`note_symbolic`), or compiling failed (:func:`failed`).
 
     Raises
     ------
@@ -114,6 +131,9 @@ def kernel(fn: ca.Function, options: dict | None = None, *, mode: str | None = N
     key = hashlib.sha256((fn.serialize() + repr(sorted(options.items()))).encode()).hexdigest()
     hit = _MEMO.get(key)
     if hit is None:
+        mode = mode or compiled.default_mode()
+        if mode == "async" and _SYMBOLIC_S[0] < KERNEL_PAYS_S and not _ready(key).exists():
+            return fn                      # not paid for yet (:func:`note_symbolic`)
         xin = fn.sx_in()
         try:
             hit = ca.Function(fn.name(), xin, fn.call(xin), fn.name_in(), fn.name_out(),
@@ -122,7 +142,48 @@ def kernel(fn: ca.Function, options: dict | None = None, *, mode: str | None = N
             failed(exc)
             return fn
         _MEMO[key] = hit
+    _HANDED[0] += 1
     return hit
+
+
+def note_symbolic(cpu_s: float) -> None:
+    """Account ``cpu_s`` CPU seconds of a symbolic NLP solve without kernels.
+
+    In the default mode ("async") a kernel is compiled only once this process's
+    symbolic solves have cost :data:`KERNEL_PAYS_S` (or another process has compiled
+    it: its ``.ready`` file): a single solve does not pay for its kernels' compilation,
+    a study or a sweep does, within its first seconds.
+    """
+    _SYMBOLIC_S[0] += cpu_s
+
+
+def _may_pay(mode: str | None) -> bool:
+    """Whether :func:`kernel` may hand out a kernel now (False: it would not, in "async",
+    before the symbolic solves have paid and while no kernel of the cache is ready)."""
+    if (mode or compiled.default_mode()) != "async" or _SYMBOLIC_S[0] >= KERNEL_PAYS_S:
+        return True
+    try:
+        return any(e.name.endswith(".ready")
+                   for e in os.scandir(compiled.cache_dir() / "kernels"))
+    except OSError:
+        return False
+
+
+def _ready(key: str) -> Path:
+    """The file that says the kernel ``key`` and its derivatives are in the cache."""
+    return compiled.cache_dir() / "kernels" / f"{key}.ready"
+
+
+def _mark_ready() -> None:
+    """Every kernel of the process has served a solver (its derivatives compiled)."""
+    for key in _MEMO:
+        path = _ready(key)
+        if not path.exists():
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.touch()
+            except OSError:
+                return
 
 
 def nlp_solver(build: Callable[[], ca.Function], mode: str | None = None
@@ -137,12 +198,19 @@ def nlp_solver(build: Callable[[], ca.Function], mode: str | None = None
     def solver(name: str, options: dict) -> tuple | None:
         if not enabled(mode):
             return None
+        if not _may_pay(mode):
+            return None                      # no kernel could be handed: no graph built
+        handed = _HANDED[0]
         try:
             oracle = build()
-            return ca.nlpsol(name, "ipopt", oracle, options), oracle
+            if _HANDED[0] == handed:         # no kernel in it (not paid for yet)
+                return None
+            solver = ca.nlpsol(name, "ipopt", oracle, options)
         except RuntimeError as exc:
             failed(exc)                      # KeyboardInterrupt if it was interrupted
             return None
+        _mark_ready()
+        return solver, oracle
     return solver
 
 
@@ -206,7 +274,8 @@ def reset() -> None:
     """Forget the process's kernels and turn them on again (tests)."""
     _MEMO.clear()
     _OFF.clear()
+    _SYMBOLIC_S[0] = 0.0
 
 
-__all__ = ["KERNEL_FLAGS", "KERNEL_MAX_INSTRUCTIONS", "enabled", "failed", "jit_options",
-           "kernel", "nlp_solver", "off_reason", "reset"]
+__all__ = ["KERNEL_FLAGS", "KERNEL_MAX_INSTRUCTIONS", "KERNEL_PAYS_S", "enabled", "failed",
+           "jit_options", "kernel", "nlp_solver", "note_symbolic", "off_reason", "reset"]
