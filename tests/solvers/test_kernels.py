@@ -266,3 +266,8 @@ def test_the_default_mode_compiles_kernels_once_they_pay(cache):
     assert list((cache / "kernels").glob("*.ready"))
     kernels.reset()                                           # a new process: nothing spent
     assert kernels.kernel(f, mode="async") is not f           # ready: compiled elsewhere
+    kernels.reset()
+    g = _function("g")
+    assert kernels.kernel(g, mode="async") is g
+    kernels.expect_many_solves()                              # a study: paid for at once
+    assert kernels.kernel(g, mode="async") is not g

@@ -157,6 +157,13 @@ def note_symbolic(cpu_s: float) -> None:
     _SYMBOLIC_S[0] += cpu_s
 
 
+def expect_many_solves() -> None:
+    """Say that this process (and the workers it forks) will solve many NLPs: kernels are
+    compiled on first need, as if the symbolic solves had already paid for them (a
+    study of dozens of NLPs, where waiting for :data:`KERNEL_PAYS_S` only delays them)."""
+    _SYMBOLIC_S[0] = max(_SYMBOLIC_S[0], KERNEL_PAYS_S)
+
+
 def _may_pay(mode: str | None) -> bool:
     """Whether :func:`kernel` may hand out a kernel now (False: it would not, in "async",
     before the symbolic solves have paid and while no kernel of the cache is ready)."""
@@ -278,4 +285,5 @@ def reset() -> None:
 
 
 __all__ = ["KERNEL_FLAGS", "KERNEL_MAX_INSTRUCTIONS", "KERNEL_PAYS_S", "enabled", "failed",
-           "jit_options", "kernel", "nlp_solver", "note_symbolic", "off_reason", "reset"]
+           "expect_many_solves", "jit_options", "kernel", "nlp_solver", "note_symbolic",
+           "off_reason", "reset"]

@@ -34,7 +34,7 @@ from ..config.case import Case
 from ..config.loader import case_to_dict, case_with
 from ..dotted import get_dotted
 from ..solution import Solution
-from ..solvers import solve
+from ..solvers import kernels, solve
 from . import switch_trade as orbit_trade
 from .matrix import (
     CONFIGS,
@@ -296,6 +296,7 @@ def run_study(jobs: int = 1, progress: bool = True,
     nodes = study_nodes(indirect_available=why_not is None)
     nodes.update(extra or {})
     bar = Progress(len(nodes), "reproduce", enabled=progress)
+    kernels.expect_many_solves()          # its 53 NLPs pay for their kernels at once
     run = run_graph(nodes, jobs, bar)
     v = run.values
     timing = run.group_wall_s(nodes)
