@@ -64,8 +64,10 @@ KERNEL_FLAGS = ("-O1",)
 #: times that, bounds the one compile to some 15 s.
 KERNEL_MAX_INSTRUCTIONS = 1_000
 
-#: The process's kernels by the SHA-256 of the serialized function (and its options).
+#: The process's kernels by the SHA-256 of the serialized function (and its options), and
+#: those whose ``.ready`` file this process has written.
 _MEMO: dict[str, ca.Function] = {}
+_MARKED: set[str] = set()
 
 #: Symbolic NLP CPU seconds after which the default mode compiles kernels: what compiling
 #: the ascent's kernels costs (2.0-2.2 s of compiler CPU, benchmarks/bench_kernels.py),
@@ -182,15 +184,16 @@ def _ready(key: str) -> Path:
 
 
 def _mark_ready() -> None:
-    """Every kernel of the process has served a solver (its derivatives compiled)."""
-    for key in _MEMO:
+    """Every kernel of the process has served a solver (its derivatives compiled); each
+    is marked once per process (:data:`_MARKED`), not looked at again by every solver."""
+    for key in _MEMO.keys() - _MARKED:
         path = _ready(key)
-        if not path.exists():
-            try:
-                path.parent.mkdir(parents=True, exist_ok=True)
-                path.touch()
-            except OSError:
-                return
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.touch()
+        except OSError:
+            return
+        _MARKED.add(key)
 
 
 def nlp_solver(build: Callable[[], ca.Function], mode: str | None = None
@@ -280,6 +283,7 @@ def _remove(path: str, pid: int) -> None:
 def reset() -> None:
     """Forget the process's kernels and turn them on again (tests)."""
     _MEMO.clear()
+    _MARKED.clear()
     _OFF.clear()
     _SYMBOLIC_S[0] = 0.0
 

@@ -281,7 +281,8 @@ def _layouts(forms, meshes) -> tuple[dict[str, PhaseLayout], int, int]:
 
 
 def _build(problem, forms, meshes, t_scale, *, tol, max_iter, print_level, graph,
-           compile_mode, kernel_mode: str | None | bool = False) -> MultiPhaseTranscription:
+           compile_mode, kernel_mode: str | None | bool = False
+           ) -> MultiPhaseTranscription | ca.Function:
     """The multi-phase NLP; with ``kernel_mode`` (the compile mode) only its oracle, around
     compiled kernels (:func:`.layout.phase_block`), for the symbolic solvers."""
     order = tuple(forms)
