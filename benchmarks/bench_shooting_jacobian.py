@@ -13,10 +13,15 @@ lambda_Q search evaluates it about 60 times), as medians of ``--rounds`` rounds
 (the two alternating) of ``--calls`` calls, at the point of the polish's first
 Jacobian; the largest difference between the two answers.  With
 ``--compiled`` also the generated C's size, the compile's wall seconds
-(``cc -O1``) and one evaluation as machine code.
+(``cc -O1``) and one evaluation as machine code.  With ``--kernels`` also the
+``forward`` construction around compiled kernels (:mod:`sstopt.solvers.kernels`: the
+RK4 step and its derivative in ``d`` directions, ``max_num_dir``; the Jacobian's
+directions padded to a multiple of ``d`` as the shooter does) for ``d`` = 1, 2, 3 and
+all of them: the wall seconds of building it on an empty kernel cache (the compiles),
+one evaluation, and the largest difference from the virtual machine's answer.
 
 Run: ``python benchmarks/bench_shooting_jacobian.py [--rounds 5] [--calls 5] [--compiled]
-[--json FILE]``.
+[--kernels] [--json FILE]``.
 """
 
 from __future__ import annotations
@@ -77,11 +82,47 @@ def _compiled(fn: ca.Function, name: str) -> tuple[ca.Function, float, int]:
     return ca.external(fn.name(), so), time.perf_counter() - t0, os.path.getsize(c_file)
 
 
+def _around_kernels(sh, point, calls: int, rounds: int) -> dict:
+    """The shooter's ``rJ`` around kernels, for several derivative directions ``d``."""
+    import copy
+
+    from sstopt.solvers import kernels
+    from sstopt.solvers.indirect import shooter as shooter_module
+
+    ref = sh._symbolic("rJ")(*point)
+    out = {}
+    nd = sh.layout.n_z + 1
+    for d in (1, 2, 3, nd):
+        os.environ["SSTOPT_CACHE_DIR"] = tempfile.mkdtemp(prefix="bench_rj_kernels_")
+        os.environ["SSTOPT_COMPILE"] = "sync"
+        kernels.reset()
+        shooter_module.KERNEL_DIRECTIONS = d
+        twin = copy.copy(sh)
+        twin._exprs, twin._symbolic_functions, twin._kernels = None, {}, True
+        t0 = time.perf_counter()
+        fn = twin._symbolic("rJ")
+        build_s = time.perf_counter() - t0
+        got = fn(*point)
+        evals = []
+        for _ in range(max(1, rounds)):
+            c, _ = _cpu(lambda fn=fn: [fn(*point) for _ in range(calls)])
+            evals.append(c / calls)
+        diff = max(float(np.max(np.abs(np.array(x) - np.array(y))))
+                   for x, y in zip(got, ref, strict=True))
+        out[str(d)] = {"build_wall_s": build_s, "eval_cpu_s": statistics.median(evals),
+                       "max_abs_difference": diff, "kernel_graph": twin._kernel_graph}
+        print(f"kernels, {d} directions: built (compiles included) in {build_s:.2f} s, "
+              f"{out[str(d)]['eval_cpu_s']:.4f} s per evaluation, difference {diff:.1e}")
+    os.environ["SSTOPT_COMPILE"] = "off"
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--calls", type=int, default=5)
     ap.add_argument("--compiled", action="store_true")
+    ap.add_argument("--kernels", action="store_true")
     ap.add_argument("--json")
     args = ap.parse_args()
     sh, point = _captured_point()
@@ -118,6 +159,8 @@ def main() -> None:
                                      "eval_cpu_s": c / 20}
             print(f"{k:12s} compiled: {size:,} bytes of C, {cc_s:.1f} s to compile, "
                   f"{c / 20:.4f} s per evaluation")
+    if args.kernels:
+        report["kernels"] = _around_kernels(sh, point, args.calls, args.rounds)
     finish(report, args.json, "shooting Jacobian")
 
 

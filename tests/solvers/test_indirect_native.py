@@ -172,3 +172,33 @@ def test_an_object_published_meanwhile_is_taken_up_by_the_running_shooter(cache,
     assert info["compiled"] and not info["queued"]
     assert setup.shooter._functions["r"] is not setup.shooter._symbolic("r")
     np.testing.assert_array_equal(setup.residual(z + 2e-3), r_other)   # compiled, same numbers
+
+
+def test_a_queued_jacobian_is_compiled_from_the_residual_function(cache, monkeypatch):
+    """The Jacobian's job holds the residual function (a fifth of the text); the worker
+    derives the Jacobian from it, with the symbolic numbers."""
+    monkeypatch.setenv("SSTOPT_COMPILE", "off")
+    ref = _evaluate(_setup())
+    clear_cache()
+    monkeypatch.setenv("SSTOPT_COMPILE", "async")
+    jobs = []
+    monkeypatch.setattr(background, "enqueue",
+                        lambda queue, lock, key, text, worker: jobs.append((queue, key, text))
+                        or True)
+    _evaluate(_setup())
+    by_name = {text.partition("\n")[0]: (queue, key, text) for queue, key, text in jobs}
+    assert set(by_name) == set(native.NAMES)
+    assert by_name["rJ"][2].partition("\n")[2] == by_name["r"][2].partition("\n")[2]
+    for queue, key, text in by_name.values():            # what the worker does
+        queue.mkdir(parents=True, exist_ok=True)
+        job = queue / f"{key}.casadi"
+        job.write_text(text)
+        native._compile_job(job, lambda: True)
+    assert len(list(cache.glob("*.so"))) == 3 and not list(cache.glob("*.failed"))
+    clear_cache()
+    monkeypatch.setenv("SSTOPT_COMPILE", "cached")
+    setup = _setup()
+    got = _evaluate(setup)
+    assert all(i["compiled"] for i in setup.shooter.native_info.values())
+    for a, b in zip(got, ref, strict=True):
+        np.testing.assert_array_equal(a, b)

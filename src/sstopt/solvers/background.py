@@ -113,7 +113,8 @@ def enqueue(queue: Path, lock: Path, key: str, serialized: str, worker: str) -> 
     key : str
         The job's name (its object's cache key).
     serialized : str
-        ``casadi.Function.serialize()`` of the function to compile.
+        The job's text, read back by ``worker``: ``casadi.Function.serialize()`` of
+        the function to compile (after a line naming it, for the shooting's).
     worker : str
         The module the worker runs (``python -m worker [--pays]``, detached); it
         calls :func:`worker_main`.

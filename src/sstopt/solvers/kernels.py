@@ -14,11 +14,10 @@ Where the whole NLP's compiled object is not in the cache (:mod:`.compiled`), th
 makes a symbolic solve run at about the compiled NLP's speed: the ascent's kernels
 cost about 2 s of compiler CPU once per machine, whatever the mesh, against 2-17 s
 for compiling each mesh's NLP (benchmarks/bench_kernels.py, README Performance).
-The indirect shooting does not use them: its step's derivative in every shooting
-direction is a 450 kB source (4-7 s to compile at -O1, 1.4-1.8 s at -O0), and a
-process that has to queue the shooting's compiled object would build its graph twice
-(with and without kernels), which cost a first ``reproduce`` more than the kernels
-saved (benchmarks/README.md).
+The indirect shooting (:mod:`.indirect.shooter`) runs around its RK4 step as a kernel,
+whose derivative is asked for in two directions at a time (``max_num_dir``): one
+small derivative object instead of the 450 kB source of every shooting direction at
+once, which took 4-7 s to compile.
 
 The objects are cached on disk (``<cache>/kernels``) by the SHA-256 of their C
 source, the compiler's identity and flags (the compiler command is
@@ -100,8 +99,8 @@ def off_reason() -> str | None:
     return _OFF[0] if _OFF else None
 
 
-def kernel(fn: ca.Function, options: dict | None = None, *, mode: str | None = None
-           ) -> ca.Function:
+def kernel(fn: ca.Function, options: dict | None = None, *, mode: str | None = None,
+           max_instructions: int | None = None) -> ca.Function:
     """The compiled copy of the ``SX`` function ``fn``, or ``fn`` itself.
 
     Parameters
@@ -112,13 +111,17 @@ def kernel(fn: ca.Function, options: dict | None = None, *, mode: str | None = N
         The options ``fn`` was built with (``cse``, ``der_options``...), kept.
     mode : str, optional
         The compile mode (default ``$SSTOPT_COMPILE``); see :func:`enabled`.
+    max_instructions : int, optional
+        The largest ``fn`` compiled (default :data:`KERNEL_MAX_INSTRUCTIONS`); a caller
+        whose derivatives stay small (a bounded number of directions,
+        ``max_num_dir``) may allow more.
 
     Returns
     -------
     casadi.Function
         The copy, with the same inputs, outputs and names, compiled on construction;
         ``fn`` when kernels are off, ``fn`` is not ``SX`` or is larger than
-        :data:`KERNEL_MAX_INSTRUCTIONS`, compiling it has not paid yet ("async":
+        ``max_instructions``, compiling it has not paid yet ("async":
         :func:`note_symbolic`), or compiling failed (:func:`failed`).
 
     Raises
@@ -127,7 +130,7 @@ def kernel(fn: ca.Function, options: dict | None = None, *, mode: str | None = N
         The compiler was interrupted.
     """
     if not enabled(mode) or not fn.is_a("SXFunction") \
-            or fn.n_instructions() > KERNEL_MAX_INSTRUCTIONS:
+            or fn.n_instructions() > (max_instructions or KERNEL_MAX_INSTRUCTIONS):
         return fn
     options = dict(options or {})
     key = hashlib.sha256((fn.serialize() + repr(sorted(options.items()))).encode()).hexdigest()

@@ -11,15 +11,20 @@ skips.
 
 Cache key
     ``sha256`` of :data:`FORMAT`, the CasADi version, the compiler's identity
-    and flags (:mod:`sstopt.solvers.compiled`), the sources of
-    :mod:`.shooter` and :mod:`.layout` and the shooter's ``key_material``: the serialized RK4
-    step function (canonical system and control law included), the
+    and flags (:mod:`sstopt.solvers.compiled`), the sources of :mod:`.shooter`,
+    :mod:`.layout` and :mod:`.jacobian` and the shooter's ``key_material``: the
+    serialized RK4 step function (canonical system and control law included), the
     start-control function, the Hamiltonian and terminal functions that the
     residuals use, and the layout.  The shooter's graph is built from exactly
     these by :mod:`.shooter`'s code, and ``r``, ``rJ`` and ``traj`` from the
     graph by that code and CasADi's AD, all in the key, so an object whose key
     matches was compiled from exactly these functions: a stale object is
     never used.  On a hit the graph itself is never built.
+
+Queued jobs
+    A job holds the serialized function, or for ``rJ`` the residual function ``r``,
+    from which the worker derives the Jacobian (:data:`SOURCES`); the graph is the
+    one without compiled kernels (:meth:`.shooter.Shooter._plain`).
 
 Modes
     Those of :func:`sstopt.solvers.compiled.default_mode` (``SSTOPT_COMPILE``):
@@ -44,17 +49,24 @@ from pathlib import Path
 import casadi as ca
 
 from .. import background, compiled
+from .jacobian import jacobian_function
 
 __all__ = ["FORMAT", "NAMES", "compile_sync", "lookup", "object_key", "shooter_key"]
 
 #: Version of this cache's layout and key recipe; bump to invalidate every object.
-FORMAT = "1"
+FORMAT = "2"
 
 #: The shooter functions, by their short names (one object each, compiled when first used).
 NAMES = ("r", "rJ", "traj")
 
+#: The function a queued job holds for each name: the Jacobian's job holds the residual
+#: function, from which the worker derives it (:func:`.jacobian.jacobian_function`): a
+#: fifth of the serialization, and the process that queues it builds no derivative.
+SOURCES = {"r": "r", "rJ": "r", "traj": "traj"}
+
 #: The sources the shooting graph is built by (hashed into every key).
-_SHOOTER_SOURCES = tuple(Path(__file__).with_name(f) for f in ("shooter.py", "layout.py"))
+_SHOOTER_SOURCES = tuple(Path(__file__).with_name(f) for f in ("shooter.py", "layout.py",
+                                                               "jacobian.py"))
 
 
 def _root() -> Path:
@@ -87,7 +99,8 @@ def lookup(name: str, material: str, build, *, key: str | None = None,
     material : str
         The shooter's :attr:`~.shooter.Shooter.key_material`.
     build : callable
-        ``name -> casadi.Function``: the symbolic function, for the C source on a miss.
+        ``name -> casadi.Function``: the symbolic function, for the C source on a miss
+        (asked for ``SOURCES[name]``: ``r`` for the Jacobian).
     key : str, optional
         :func:`shooter_key`, when already computed for this shooter.
     mode : str, optional
@@ -115,10 +128,10 @@ def lookup(name: str, material: str, build, *, key: str | None = None,
         try:
             if mode in ("sync", "fill"):      # "fill": what "async" queues (all of them)
                 t0 = time.perf_counter()
-                compile_sync(okey, build(name))
+                compile_sync(okey, _derived(name, build(SOURCES[name])))
                 info["compile_s"] = time.perf_counter() - t0
             else:
-                info["queued"] = _compile_async(okey, build(name), info)
+                info["queued"] = _compile_async(okey, name, build(SOURCES[name]), info)
         except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
             # a cache that cannot compile never stops the solve: it stays symbolic
             info["reason"] = f"compilation failed: {str(exc).splitlines()[0]}"
@@ -158,33 +171,44 @@ def compile_sync(key: str, fn: ca.Function, alive=None) -> Path:
     return root / f"{key}.so"
 
 
-def _compile_async(key: str, fn: ca.Function, info: dict) -> bool:
-    """Queue ``fn`` (serialized) for the background worker; start the worker unless one runs.
+def _derived(name: str, fn: ca.Function) -> ca.Function:
+    """The function ``name`` compiled from ``fn``, the function ``SOURCES[name]``."""
+    return fn if SOURCES[name] == name else jacobian_function(fn)
+
+
+def _compile_async(key: str, name: str, fn: ca.Function, info: dict) -> bool:
+    """Queue the function ``name`` for the background worker (``fn``, its source
+    :data:`SOURCES`, serialized); start the worker unless one runs.
 
     The worker (``python -m sstopt.solvers.indirect.native``, at idle priority, one
-    at a time; :func:`sstopt.solvers.background.enqueue`) generates the C of every
-    queued function and compiles it, so that the solve in hand pays only the
-    serialization.  ``info`` gets the job's ``key`` and ``size`` (for :func:`note_use`).
+    at a time; :func:`sstopt.solvers.background.enqueue`) derives and generates the C
+    of every queued function and compiles it, so that the solve in hand pays only the
+    serialization.  ``info`` gets the job's ``key`` and ``size`` (for :func:`note_use`:
+    the source's size, which underestimates a Jacobian's compile).
     """
     root = _root()
     serialized = fn.serialize()
     info.update(key=key, size=len(serialized))
-    return background.enqueue(root, root / "compiling.lock", key, serialized, __name__)
+    return background.enqueue(root, root / "compiling.lock", key, f"{name}\n{serialized}",
+                              __name__)
 
 
 #: Fraction of a symbolic shooting function's CPU that its compiled object saves (the
-#: compiled functions run 4-6x faster: the module docstring).
+#: compiled functions run 4-6x faster: the module docstring), and of one evaluated around
+#: compiled kernels (:mod:`..kernels`; KERNEL_SAVED_FRACTION_TBD).
 SAVED_FRACTION = 0.75
+KERNEL_SAVED_FRACTION = 0.2
 
 
-def note_use(info: dict, cpu_s: float) -> bool:
-    """Account ``cpu_s`` of a symbolic evaluation of the function :func:`lookup` queued.
+def note_use(info: dict, cpu_s: float, kernels: bool = False) -> bool:
+    """Account ``cpu_s`` of a symbolic evaluation of the function :func:`lookup` queued
+    (around compiled kernels when ``kernels``).
 
     Its compilation moves to the normal priority once the compiled function would have
     saved, over this process's evaluations, what compiling it costs
     (:func:`sstopt.solvers.background.note_use`); True when this call did that.
     """
-    return background.note_use(info, cpu_s, SAVED_FRACTION)
+    return background.note_use(info, cpu_s, KERNEL_SAVED_FRACTION if kernels else SAVED_FRACTION)
 
 
 def upgrade(name: str, info: dict) -> ca.Function | None:
@@ -209,7 +233,8 @@ def _compile_job(job: Path, alive) -> None:
     key = job.stem
     try:
         if not (root / f"{key}.so").exists():
-            compile_sync(key, ca.Function.deserialize(job.read_text()), alive)
+            name, _, serialized = job.read_text().partition("\n")
+            compile_sync(key, _derived(name, ca.Function.deserialize(serialized)), alive)
     except background.Abandoned:
         raise
     except Exception:                         # noqa: BLE001 - a failed compile stays symbolic

@@ -7,7 +7,9 @@ law of :mod:`.control`: a safeguarded Newton iteration on ``dH/du = 0``
 started from the previous stage's value, and at every step also from the
 guess's control there, keeping the candidate of least ``H``.  The Jacobian
 of the shooting residuals (the seed's state-transition matrix product, eq.
-A.1.6) comes from CasADi's forward AD through that integrator.
+A.1.6) comes from CasADi's forward AD through that integrator.  Without their compiled
+objects (:mod:`.native`) the functions run in CasADi's virtual machine, around the RK4
+step compiled as a kernel once that pays (:mod:`..kernels`): the same numbers.
 
 Two parametrisations of the trajectory are supported:
 
@@ -35,6 +37,7 @@ unknowns, with continuity residuals.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import time
 from collections.abc import Sequence
@@ -44,9 +47,12 @@ import casadi as ca
 import numpy as np
 
 from ...problem.ocp import OptimalControlProblem
+from .. import kernels
+from ..kernels import kernel
 from . import native
 from .control import SX_OPTIONS, least_hamiltonian, newton_control
 from .hamiltonian import Canonical
+from .jacobian import forward_jacobian
 from .last_call import LastCall
 from .layout import ShootingLayout
 
@@ -54,6 +60,18 @@ __all__ = ["INPUT_NAMES", "ShootingLayout", "Shooter", "clear_cache", "shooter_f
 
 #: Regula-falsi iterations locating a switch of a bang-bang control inside a step.
 SWITCH_ITERATIONS = 4
+
+#: Directions of the step's one compiled derivative around kernels (its ``max_num_dir``):
+#: the Jacobian's ``n_z + 1`` directions are evaluated two at a time.  On the ascent's
+#: heat-limited polish (benchmarks/bench_shooting_jacobian.py) the derivative in 1, 2, 3
+#: and all 6 directions takes 1.9, 1.7, 2.6 and 4.3 s to compile with the step, and one
+#: Jacobian 35, 17, 16 and 16 ms (110-130 ms in the virtual machine).
+KERNEL_DIRECTIONS = 2
+
+#: Largest step compiled as a kernel (``SX`` instructions; :func:`..kernels.kernel`): the
+#: ascent's has 1,890, compiled with its derivative in 2 directions in about 1.7 s of
+#: compiler CPU; the limit bounds that to some 8 s for a user's heavier model.
+KERNEL_MAX_INSTRUCTIONS = 8_000
 
 #: Names of the numeric inputs of every shooting call after the unknowns ``z``.
 INPUT_NAMES: tuple[str, ...] = ("p", "x0", "target", "L", "lo", "hi", "a_guess", "ds", "u_ref")
@@ -96,6 +114,9 @@ class Shooter:
             self._opts = {"jit": True, "compiler": "shell", "jit_cleanup": True,
                           "jit_options": {"flags": ["-O1"], "verbose": False}}
         self._exprs: dict[str, Any] | None = None      # the graph, built on first need
+        self._kernels = True        # the graph around compiled kernels (:mod:`..kernels`)
+        self._kernel_graph = False  # whether the graph built has them
+        self._twin: Shooter | None = None   # the same without kernels (:meth:`_plain`)
         self._functions: dict[str, ca.Function] = {}
         self._symbolic_functions: dict[str, ca.Function] = {}
         self._native_key: str | None = None
@@ -284,7 +305,13 @@ class Shooter:
         M = lay.segments
         n_seg = lay.steps // M
         S = ca.DM(np.asarray(lay.scales, float))
-        acc = self._step.mapaccum("rk4_segment", n_seg, [0, 1], [0, 1])
+        # the step as a compiled kernel (the same numbers) unless the whole function is jit
+        step = self._step
+        if self._kernels and not self._opts:
+            step = kernel(self._step, {**SX_OPTIONS, "max_num_dir": KERNEL_DIRECTIONS},
+                          max_instructions=KERNEL_MAX_INSTRUCTIONS)
+        self._kernel_graph = step is not self._step
+        acc = step.mapaccum("rk4_segment", n_seg, [0, 1], [0, 1])
 
         segment = self._segment_function(acc, n_seg)
 
@@ -346,7 +373,7 @@ class Shooter:
                 fn, info = None, {"compiled": False, "reason": "jit"}
             else:
                 t0 = time.perf_counter()
-                fn, info = native.lookup(name, self.key_material, self._symbolic,
+                fn, info = native.lookup(name, self.key_material, self._plain,
                                          key=self._native_key)
                 self._native_key = info.get("shooter_key")
                 info["lookup_s"] = time.perf_counter() - t0
@@ -360,11 +387,16 @@ class Shooter:
         and the compiled object taken up as soon as the background worker has published it."""
         fn = self._function(name)
         info = self.native_info.get(name, {})
-        if not info.get("queued"):
+        if info.get("compiled") or self._opts:
             return fn(*args)
         c0 = time.process_time()
         out = fn(*args)
-        native.note_use(info, time.process_time() - c0)
+        cpu = time.process_time() - c0
+        if not self._kernel_graph:
+            kernels.note_symbolic(cpu)              # would kernels pay? (:mod:`..kernels`)
+        if not info.get("queued"):
+            return out
+        native.note_use(info, cpu, kernels=self._kernel_graph)
         compiled_fn = native.upgrade(name, info)
         if compiled_fn is not None:
             self._functions[name] = compiled_fn
@@ -379,7 +411,34 @@ class Shooter:
         return f"{self._parts_digest}\0{self.layout!r}"
 
     def _symbolic(self, name: str) -> ca.Function:
-        """The function ``name`` in CasADi's virtual machine (built once)."""
+        """The function ``name`` in CasADi's virtual machine (built once); around compiled
+        kernels unless one does not compile (then without, for this shooter)."""
+        try:
+            return self._symbolic_built(name)
+        except RuntimeError as exc:
+            if not self._kernels or self._opts:
+                raise
+            kernels.failed(exc)                      # KeyboardInterrupt if interrupted
+            self._kernels, self._exprs = False, None
+            self._symbolic_functions.clear()
+            return self._symbolic_built(name)
+
+    def _plain(self, name: str) -> ca.Function:
+        """The function ``name`` without compiled kernels: what :mod:`.native` generates
+        its C from (a graph of plain ``SX`` functions, serialized for the background
+        compiler; it asks for ``r`` and ``traj`` only, and derives ``rJ`` from ``r``:
+        :func:`.jacobian.jacobian_function`).  The symbolic function itself when that has no
+        kernels; otherwise that of a twin without them, built before this shooter's own
+        graph, which a compiled object then spares (the kernels are not compiled)."""
+        if self._opts or (self._exprs is not None and not self._kernel_graph):
+            return self._symbolic(name)
+        if self._twin is None:
+            self._twin = copy.copy(self)
+            self._twin._kernels, self._twin._exprs = False, None
+            self._twin._symbolic_functions = {}
+        return self._twin._symbolic(name)
+
+    def _symbolic_built(self, name: str) -> ca.Function:
         fn = self._symbolic_functions.get(name)
         if fn is None:
             e = self._graph()
@@ -387,7 +446,11 @@ class Shooter:
             if name == "r":
                 outs, onames = [e["r"]], ["r"]
             elif name == "rJ":
-                outs, onames = [e["r"], *self._forward_jacobian(e["r"])], ["r", "J", "J_L"]
+                # around kernels the directions are padded (:data:`KERNEL_DIRECTIONS`)
+                multiple = KERNEL_DIRECTIONS if self._kernel_graph else 1
+                outs = [e["r"], *forward_jacobian(self._symbolic_built("r"), self._inputs,
+                                                  e["r"], multiple)]
+                onames = ["r", "J", "J_L"]
             else:
                 outs, onames = [e["r"], e["Y"], e["A"], e["a0"], e["L_used"], e["T_sw"]], \
                     ["r", "Y", "A", "a0", "L_used", "T_sw"]
@@ -396,21 +459,6 @@ class Shooter:
             self._symbolic_functions[name] = fn
             self.build_s += time.perf_counter() - t0
         return fn
-
-    def _forward_jacobian(self, r: ca.MX) -> tuple[ca.MX, ca.MX]:
-        """``dr/dz`` and ``dr/dL`` (of ``r``, the residuals' graph) in one forward sweep.
-
-        The forward derivative of the residual function in ``n_z + 1`` directions (the
-        columns of the identity in ``z``, then ``L``): the same numbers as
-        ``ca.jacobian`` of the graph, and cheaper in CasADi's virtual machine, which a
-        process without the compiled objects evaluates (README, Performance).
-        """
-        nz = self._inputs[0].numel()
-        seeds = [ca.DM.zeros(v.size1(), v.size2() * (nz + 1)) for v in self._inputs]
-        seeds[0] = ca.horzcat(ca.DM.eye(nz), ca.DM.zeros(nz, 1))
-        seeds[4] = ca.horzcat(ca.DM.zeros(1, nz), ca.DM.ones(1, 1))     # L_given
-        sens = self._symbolic("r").forward(nz + 1)(*self._inputs, r, *seeds)
-        return sens[:, :nz], sens[:, nz]
 
     def residual(self, z: np.ndarray, args: Sequence[Any]) -> np.ndarray:
         """Scaled shooting residuals at the unknowns ``z`` (see :meth:`residual_names`)."""
