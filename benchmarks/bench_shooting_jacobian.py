@@ -1,7 +1,8 @@
 """The shooting Jacobian ``rJ`` of the seed's heat-limited polish: two constructions side by side.
 
 ``forward``
-    what :class:`sstopt.solvers.indirect.shooter.Shooter` builds: the forward
+    what :class:`sstopt.solvers.indirect.shooter.Shooter` builds
+    (:func:`sstopt.solvers.indirect.jacobian.forward_jacobian`): the forward
     derivative of the residual function in ``n_z + 1`` directions, one sweep;
 ``jacobian``
     the construction before it: ``ca.jacobian`` of the residuals' graph in
@@ -129,8 +130,11 @@ def main() -> None:
     e = sh._graph()
     z, L = sh._inputs[0], sh._inputs[4]
     build = {}
+    from sstopt.solvers.indirect.jacobian import forward_jacobian
+
+    r_fn = sh._symbolic("r")
     build["forward"], fwd = _cpu(lambda: ca.Function(
-        "rj_forward", sh._inputs, [e["r"], *sh._forward_jacobian(e["r"])]))
+        "rj_forward", sh._inputs, [e["r"], *forward_jacobian(r_fn, sh._inputs, e["r"])]))
     build["jacobian"], jac = _cpu(lambda: ca.Function(
         "rj_jacobian", sh._inputs, [e["r"], ca.jacobian(e["r"], z), ca.jacobian(e["r"], L)]))
     fns = {"forward": fwd, "jacobian": jac}

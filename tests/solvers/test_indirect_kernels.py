@@ -46,7 +46,10 @@ def _reference(monkeypatch):
     return ref
 
 
-def test_a_shooter_around_kernels_gives_the_symbolic_numbers(cache, monkeypatch):
+@pytest.mark.parametrize("directions", [None, 2])
+def test_a_shooter_around_kernels_gives_the_symbolic_numbers(cache, monkeypatch, directions):
+    if directions is not None:
+        monkeypatch.setattr(shooter_module, "KERNEL_DIRECTIONS", directions)
     ref = _reference(monkeypatch)
     kernels.expect_many_solves()
     setup, got = _evaluate()
@@ -54,9 +57,9 @@ def test_a_shooter_around_kernels_gives_the_symbolic_numbers(cache, monkeypatch)
     assert sh._kernel_graph and kernels.off_reason() is None
     for a, b in zip(got, ref, strict=True):
         np.testing.assert_array_equal(a, b)
-    # the step and its derivative in KERNEL_DIRECTIONS directions, nothing else: the
-    # Jacobian's n_z + 1 directions are padded to a multiple of them
-    assert (sh.layout.n_z + 1) % shooter_module.KERNEL_DIRECTIONS != 0
+    # the step and its derivative in KERNEL_DIRECTIONS directions, nothing else (with 2,
+    # the Jacobian's n_z + 1 directions are padded to a multiple of them)
+    assert directions is None or (sh.layout.n_z + 1) % directions != 0
     assert len(list((cache / "kernels").glob("*.so"))) == 2
     # what the compiled object would be generated from: the graph without kernels
     monkeypatch.setattr(shooter_module, "kernel",

@@ -15,9 +15,9 @@ makes a symbolic solve run at about the compiled NLP's speed: the ascent's kerne
 cost about 2 s of compiler CPU once per machine, whatever the mesh, against 2-17 s
 for compiling each mesh's NLP (benchmarks/bench_kernels.py, README Performance).
 The indirect shooting (:mod:`.indirect.shooter`) runs around its RK4 step as a kernel,
-whose derivative is asked for in two directions at a time (``max_num_dir``): one
-small derivative object instead of the 450 kB source of every shooting direction at
-once, which took 4-7 s to compile.
+whose derivative is asked for one direction at a time (``max_num_dir``): one small
+derivative object instead of the 450 kB source of every shooting direction at once,
+which took 4-7 s to compile.
 
 The objects are cached on disk (``<cache>/kernels``) by the SHA-256 of their C
 source, the compiler's identity and flags (the compiler command is

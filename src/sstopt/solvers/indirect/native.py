@@ -195,9 +195,10 @@ def _compile_async(key: str, name: str, fn: ca.Function, info: dict) -> bool:
 
 #: Fraction of a symbolic shooting function's CPU that its compiled object saves (the
 #: compiled functions run 4-6x faster: the module docstring), and of one evaluated around
-#: compiled kernels (:mod:`..kernels`; KERNEL_SAVED_FRACTION_TBD).
+#: compiled kernels (:mod:`..kernels`): the ascent's compiled Jacobian takes 10 ms against
+#: 20 ms around kernels (``benchmarks/bench_shooting_jacobian.py --compiled --kernels``).
 SAVED_FRACTION = 0.75
-KERNEL_SAVED_FRACTION = 0.2
+KERNEL_SAVED_FRACTION = 0.5
 
 
 def note_use(info: dict, cpu_s: float, kernels: bool = False) -> bool:

@@ -62,15 +62,17 @@ __all__ = ["INPUT_NAMES", "ShootingLayout", "Shooter", "clear_cache", "shooter_f
 SWITCH_ITERATIONS = 4
 
 #: Directions of the step's one compiled derivative around kernels (its ``max_num_dir``):
-#: the Jacobian's ``n_z + 1`` directions are evaluated two at a time.  On the ascent's
-#: heat-limited polish (benchmarks/bench_shooting_jacobian.py) the derivative in 1, 2, 3
-#: and all 6 directions takes 1.9, 1.7, 2.6 and 4.3 s to compile with the step, and one
-#: Jacobian 35, 17, 16 and 16 ms (110-130 ms in the virtual machine).
-KERNEL_DIRECTIONS = 2
+#: the Jacobian's ``n_z + 1`` directions are evaluated this many at a time, padded with
+#: zero directions to a multiple.  On the ascent's heat-limited polish
+#: (``benchmarks/bench_shooting_jacobian.py --kernels``, 3 runs) the step with its
+#: derivative in 1, 2, 3 and all 6 directions took 1.2-1.4, 1.8-2.3, 2.4-2.5 and 4.1-4.4 s
+#: to build (the compiles) and 21-29, 18-20, 16-17 and 15-16 ms per Jacobian (110-127 ms
+#: in the virtual machine): one direction, since a first run evaluates some 40 Jacobians.
+KERNEL_DIRECTIONS = 1
 
 #: Largest step compiled as a kernel (``SX`` instructions; :func:`..kernels.kernel`): the
-#: ascent's has 1,890, compiled with its derivative in 2 directions in about 1.7 s of
-#: compiler CPU; the limit bounds that to some 8 s for a user's heavier model.
+#: ascent's has 1,890, compiled with its derivative in one direction in 1.2-1.4 s; the
+#: limit bounds that to some 6 s for a user's heavier model.
 KERNEL_MAX_INSTRUCTIONS = 8_000
 
 #: Names of the numeric inputs of every shooting call after the unknowns ``z``.
@@ -446,7 +448,7 @@ class Shooter:
             if name == "r":
                 outs, onames = [e["r"]], ["r"]
             elif name == "rJ":
-                # around kernels the directions are padded (:data:`KERNEL_DIRECTIONS`)
+                # around kernels, directions padded to a multiple of KERNEL_DIRECTIONS
                 multiple = KERNEL_DIRECTIONS if self._kernel_graph else 1
                 outs = [e["r"], *forward_jacobian(self._symbolic_built("r"), self._inputs,
                                                   e["r"], multiple)]
