@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import stat
+import time
 
 import casadi as ca
 import numpy as np
@@ -151,8 +152,11 @@ def test_a_kernel_another_process_compiles_is_not_waited_for(cache, tmp_path, mo
         assert kernels.kernel(f, mode="sync") is f          # busy: the symbolic function
         assert time.monotonic() - t0 < 2.0
         assert kernels.off_reason() is None and kernels.enabled("sync")
+        # while that lock is held, an NLP's solver is symbolic at once: no graph built
+        assert kernels.nlp_solver(lambda: pytest.fail("built"), "sync")("s", {}) is None
     finally:
         assert other.wait(timeout=60) == 0
+    assert not kernels._busy()                              # the lock is gone
     assert _calls(tmp_path) == 1                            # the other process's compile
     k = kernels.kernel(f, mode="sync")                      # now the cached object
     assert k is not f and _calls(tmp_path) == 1
@@ -271,3 +275,13 @@ def test_the_default_mode_compiles_kernels_once_they_pay(cache):
     assert kernels.kernel(g, mode="async") is g
     kernels.expect_many_solves()                              # a study: paid for at once
     assert kernels.kernel(g, mode="async") is not g
+
+
+def test_a_lock_left_by_a_killed_process_keeps_nothing_symbolic(cache):
+    lock = cache / "kernels" / "k.lock"
+    lock.mkdir(parents=True)
+    kernels._WAITING.add(lock.name)
+    assert kernels._busy()                                  # held by a live compiler
+    old = time.time() - kernels.LOCK_STALE_S - 1
+    os.utime(lock, (old, old))
+    assert not kernels._busy()                              # stale: not waited on

@@ -39,6 +39,7 @@ import os
 import shlex
 import shutil
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -80,6 +81,14 @@ _HANDED: list[int] = [0]
 
 #: Why kernels are off in this process (empty while they are on).
 _OFF: list[str] = []
+
+#: The cache's lock directories that were held when a kernel of this process was busy
+#: (another process compiling it): no NLP is built around kernels while one of them is
+#: still held, younger than :data:`LOCK_STALE_S` (:func:`_busy`).
+_WAITING: set[str] = set()
+
+#: Age of a lock left over from a killed process (``kernel_cc.sh``'s LOCK_STALE_MIN), s.
+LOCK_STALE_S = 120.0
 
 #: This process's jit directory (created on first use, removed at exit) and its pid (a
 #: forked worker makes its own).
@@ -211,7 +220,7 @@ def nlp_solver(build: Callable[[], ca.Function], mode: str | None = None
     def solver(name: str, options: dict) -> tuple | None:
         if not enabled(mode):
             return None
-        if not _may_pay(mode):
+        if not _may_pay(mode) or _busy():
             return None                      # no kernel could be handed: no graph built
         handed = _HANDED[0]
         try:
@@ -245,9 +254,33 @@ def failed(exc: BaseException) -> None:
         raise KeyboardInterrupt("the kernel compiler was interrupted")
     if here is not None and (here / BUSY).exists():
         (here / BUSY).unlink(missing_ok=True)           # another process compiles it
+        _WAITING.update(_locks())
         return
     if not _OFF:
         _OFF.append(f"a kernel did not compile: {str(exc).splitlines()[0] if str(exc) else exc}")
+
+
+def _locks() -> set[str]:
+    """The lock directories of the kernel cache younger than :data:`LOCK_STALE_S`."""
+    now = time.time()
+    try:
+        return {e.name for e in os.scandir(compiled.cache_dir() / "kernels")
+                if e.name.endswith(".lock") and now - e.stat().st_mtime < LOCK_STALE_S}
+    except OSError:
+        return set()
+
+
+def _busy() -> bool:
+    """Whether another process still compiles an object that was busy for this one.
+
+    Then an NLP's solver is built symbolic at once: around kernels, building it would
+    stop at the same busy object (a tenth of a second spent for nothing) and be built
+    again without them.  Locks taken since do not count: a process compiling another
+    kernel (the shooting's) does not keep the NLPs from the kernels already cached.
+    """
+    if _WAITING:
+        _WAITING.intersection_update(_locks())
+    return bool(_WAITING)
 
 
 def jit_options() -> dict:
@@ -288,6 +321,7 @@ def reset() -> None:
     _MEMO.clear()
     _MARKED.clear()
     _OFF.clear()
+    _WAITING.clear()
     _SYMBOLIC_S[0] = 0.0
 
 

@@ -430,9 +430,9 @@ class Shooter:
         its C from (a graph of plain ``SX`` functions, serialized for the background
         compiler; it asks for ``r`` and ``traj`` only, and derives ``rJ`` from ``r``:
         :func:`.jacobian.jacobian_function`).  The symbolic function itself when that has no
-        kernels; otherwise that of a twin without them, built before this shooter's own
-        graph, which a compiled object then spares (the kernels are not compiled)."""
-        if self._opts or (self._exprs is not None and not self._kernel_graph):
+        kernels; otherwise that of a twin without them."""
+        self._graph()
+        if self._opts or not self._kernel_graph:
             return self._symbolic(name)
         if self._twin is None:
             self._twin = copy.copy(self)
