@@ -69,12 +69,13 @@ KERNEL_MAX_INSTRUCTIONS = 1_000
 _MEMO: dict[str, ca.Function] = {}
 _MARKED: set[str] = set()
 
-#: Symbolic NLP CPU seconds after which the default mode compiles kernels: what compiling
-#: the ascent's kernels costs (2.0-2.2 s of compiler CPU, benchmarks/bench_kernels.py),
-#: which they then save within a few seconds of symbolic solving (they halve it).
+#: Symbolic CPU seconds (NLP solves and shooting evaluations without kernels) after which
+#: the default mode compiles kernels: what compiling the ascent's NLP kernels costs
+#: (2.0-2.2 s of compiler CPU, benchmarks/bench_kernels.py), which they then save within
+#: a few seconds of symbolic solving (they halve it; a shooting Jacobian takes a fifth).
 KERNEL_PAYS_S = 2.0
 
-#: This process's symbolic NLP CPU seconds without kernels (:func:`note_symbolic`), and the
+#: This process's symbolic CPU seconds without kernels (:func:`note_symbolic`), and the
 #: number of kernels handed out (:func:`kernel`).
 _SYMBOLIC_S: list[float] = [0.0]
 _HANDED: list[int] = [0]
@@ -161,7 +162,8 @@ def kernel(fn: ca.Function, options: dict | None = None, *, mode: str | None = N
 
 
 def note_symbolic(cpu_s: float) -> None:
-    """Account ``cpu_s`` CPU seconds of a symbolic NLP solve without kernels.
+    """Account ``cpu_s`` CPU seconds of a symbolic NLP solve or shooting evaluation without
+    kernels (:mod:`.collocation`, :mod:`.indirect.shooter`).
 
     In the default mode ("async") a kernel is compiled only once this process's
     symbolic solves have cost :data:`KERNEL_PAYS_S` (or another process has compiled
