@@ -187,14 +187,19 @@ def _may_pay(mode: str | None) -> bool:
         return True
     try:
         return any(e.name.endswith(".ready")
-                   for e in os.scandir(compiled.cache_dir() / "kernels"))
+                   for e in os.scandir(_cache()))
     except OSError:
         return False
 
 
+def _cache() -> Path:
+    """The kernels' folder of the compile cache: their objects, ``.ready`` files and locks."""
+    return compiled.cache_dir() / "kernels"
+
+
 def _ready(key: str) -> Path:
     """The file that says the kernel ``key`` and its derivatives are in the cache."""
-    return compiled.cache_dir() / "kernels" / f"{key}.ready"
+    return _cache() / f"{key}.ready"
 
 
 def _mark_ready() -> None:
@@ -266,7 +271,7 @@ def _locks() -> set[str]:
     """The lock directories of the kernel cache younger than :data:`LOCK_STALE_S`."""
     now = time.time()
     try:
-        return {e.name for e in os.scandir(compiled.cache_dir() / "kernels")
+        return {e.name for e in os.scandir(_cache())
                 if e.name.endswith(".lock") and now - e.stat().st_mtime < LOCK_STALE_S}
     except OSError:
         return set()
@@ -290,7 +295,7 @@ def jit_options() -> dict:
     cc = shutil.which(compiler_name := compiled.compiler()) or compiler_name
     stamp = compiled.compiler_identity(compiler_name) or cc
     command = " ".join(shlex.quote(a) for a in (
-        "sh", str(SCRIPT), str(compiled.cache_dir() / "kernels"), stamp, cc))
+        "sh", str(SCRIPT), str(_cache()), stamp, cc))
     # CasADi's own clean-up would run after the directory is gone (at the interpreter's
     # exit) and warn: the directory goes whole at exit instead
     return {"jit": True, "compiler": "shell", "jit_cleanup": False,
